@@ -9,7 +9,14 @@ resolved on first use so that ``lru --help`` does not load numba and scipy.
 from __future__ import annotations
 
 import importlib
+import os
 from typing import Any
+
+# Our matrices are tiny (a 39-state filter, 3×3 fits): BLAS worker threads only add wake-up
+# latency, and with two replay processes on two cores they oversubscribe the CPU (p99 laser
+# update 5 ms instead of 1.3 ms). Set before numpy loads its BLAS; an explicit setting wins.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
 _EXPORTS = {
     "LruConfig": "config",

@@ -67,6 +67,9 @@ class IcpResult:
     landmark_residuals: NDArray[np.float64] | None = None
     """(K,) mean signed residual of each landmark's points at the solution, m (nan if it had
     none; landmark matching only). A landmark whose mean stays off is not where the map says."""
+    bias_covariance: NDArray[np.float64] | None = None
+    """(3, 3) the part of ``covariance`` due to the per-landmark range biases (landmark
+    matching only): an error that repeats from scan to scan while the scene holds still."""
 
     @property
     def rotation(self) -> NDArray[np.float64]:
@@ -427,19 +430,20 @@ def _landmark_gn(pts, lm_index, kinds, geom, tx, ty, phi, max_iter, loss, k, max
         for p in range(3):
             for q in range(3):
                 sb[p, q] += sja[m, p] * sja[m, q]
-    cov, info = _sandwich(a_red, sb, sig2, b2, scale)
+    cov, info, cov_bias = _sandwich(a_red, sb, sig2, b2, scale)
     mean_res = np.full(nk, np.nan)
     for m in range(nk):
         if sw[m] > 0.0 and not free_offset[m]:
             mean_res[m] = se[m] / sw[m]
-    return tx, ty, phi, cov, info, e2, n_in, it, converged, int(hit.sum()), mean_res
+    return tx, ty, phi, cov, info, cov_bias, e2, n_in, it, converged, int(hit.sum()), mean_res
 
 
 @numba.njit(cache=True)
 def _sandwich(a, sb, sig2, b2, scale):  # pragma: no cover - compiled
     """Covariance of a robust LS estimate with white noise σ² and per-landmark biases:
-    ``A⁺ (σ² A + b² Σ_k s_k s_kᵀ) A⁺`` (computed where φ is in metres), and its inverse on the
-    constrained subspace (exact zeros along unconstrained directions)."""
+    ``A⁺ (σ² A + b² Σ_k s_k s_kᵀ) A⁺`` (computed where φ is in metres), its inverse on the
+    constrained subspace (exact zeros along unconstrained directions), and the bias part
+    ``b² A⁺ Σ_k s_k s_kᵀ A⁺`` alone."""
     sv = np.array([1.0, 1.0, 1.0 / scale])
     sc = np.outer(sv, sv)
     a_s = a * sc
@@ -450,7 +454,8 @@ def _sandwich(a, sb, sig2, b2, scale):  # pragma: no cover - compiled
     for p in range(3):
         if keep[p]:
             ap += np.outer(vec[:, p], vec[:, p]) / lam[p]
-    c_s = sig2 * ap + b2 * (ap @ (sb * sc) @ ap)
+    c_bias = b2 * (ap @ (sb * sc) @ ap)
+    c_s = sig2 * ap + c_bias
     nkeep = int(keep.sum())
     vk = np.zeros((3, nkeep))
     col = 0
@@ -465,7 +470,7 @@ def _sandwich(a, sb, sig2, b2, scale):  # pragma: no cover - compiled
     for p in range(3):
         if not keep[p]:
             c_s += np.outer(vec[:, p], vec[:, p]) * huge * sig2
-    return c_s * sc, info_s / sc
+    return c_s * sc, info_s / sc, c_bias * sc
 
 
 def align_to_landmarks(
@@ -499,7 +504,7 @@ def align_to_landmarks(
     if free.shape != (geom.shape[0],):
         raise IcpError("free_offset must have one flag per landmark")
     t, phi = _parse_init(init)
-    tx, ty, phi, cov, info, e2, n_in, it, converged, used, mean_res = _landmark_gn(
+    tx, ty, phi, cov, info, cov_bias, e2, n_in, it, converged, used, mean_res = _landmark_gn(
         pts, idx, kd, geom, float(t[0]), float(t[1]), phi, cfg.landmark_iterations,
         _LOSS[cfg.robust_loss], cfg.robust_scale_m, cfg.max_correspondence_m, extent_margin_m,
         cfg.observability_length_m, cfg.min_update_m, np.deg2rad(cfg.min_update_deg),
@@ -516,4 +521,5 @@ def align_to_landmarks(
         information=info,
         landmarks_used=used,
         landmark_residuals=mean_res,
+        bias_covariance=cov_bias,
     )

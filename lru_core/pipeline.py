@@ -27,6 +27,7 @@ import numpy as np
 
 from .config import PipelineConfig
 from .fusion import MotionFilter, UpdateReport, make_filter
+from .fusion._kernels import warm_up_kernels
 from .scan_matching import LandmarkView, ScanMatcher, ScanMatchResult, ScanPrior
 from .types import ImuSample, LaserScan, Pose, PoseMeasurement, Rig, SensorSample
 
@@ -181,6 +182,7 @@ def warm_up_pipeline(config: PipelineConfig, rig: Rig) -> None:
     """Run a throw-away pipeline on synthetic samples (a level IMU at rest, a wall 10 m ahead
     of each scanner) so that numba's compile/cache loading and first-call costs are paid
     before a runner starts its clock or its sensors."""
+    warm_up_kernels()
     pipeline = LruPipeline(config, rig)
     imu = next(iter(rig.imus), None)
     step = np.deg2rad(1.0 / 6.0)

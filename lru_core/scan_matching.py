@@ -171,12 +171,15 @@ def measurement_from_fit(
 
     ``systematic_sigma`` (3,) — σ of (t1, t2, φ) in m, m, rad — is added to the covariance of
     the kept directions (the sensor's systematic error, which the fit cannot see); which
-    directions are kept is decided on the fit's own information.
+    directions are kept is decided on the fit's own information. That term and the fit's
+    landmark-bias part (:attr:`IcpResult.bias_covariance`) are reported as the measurement's
+    ``R_systematic``.
     Returns the measurement (None if nothing is constrained) and the dropped directions.
     """
     sys_cov = (
         np.diag(np.square(systematic_sigma)) if systematic_sigma is not None else np.zeros((3, 3))
     )
+    fit_bias = fit.bias_covariance if fit.bias_covariance is not None else np.zeros((3, 3))
     z3, h3, a = plane_to_pose(projection, fit.translation, fit.angle, rpy_est)
     info = a @ fit.information @ a
     scale = np.array([1.0, 1.0, observability_length_m])
@@ -185,9 +188,12 @@ def measurement_from_fit(
     keep = lam >= 1.0 / max_direction_sigma_m**2
     dropped = vec[:, ~keep].T
     dropped6 = dropped @ h3 if dropped.shape[0] else _NO_DIRS
+    systematic = a @ (fit_bias + sys_cov) @ a
     if keep.all():
         cov = a @ (fit.covariance + sys_cov) @ a
-        return PoseMeasurement(t, source, z3, h3, 0.5 * (cov + cov.T), (2,)), dropped6
+        return PoseMeasurement(
+            t, source, z3, h3, 0.5 * (cov + cov.T), (2,), 0.5 * (systematic + systematic.T)
+        ), dropped6
     if not keep.any():
         return None, dropped6
     e = vec[:, keep]
@@ -195,6 +201,7 @@ def measurement_from_fit(
     rows_h = e.T @ (scale[:, None] * h3)
     scaled_sys = (scale[:, None] * (a @ sys_cov @ a)) * scale[None, :]
     var = 1.0 / lam[keep] + np.einsum("ik,ij,jk->k", e, scaled_sys, e)
+    rows_sys = e.T @ ((scale[:, None] * systematic) * scale[None, :]) @ e
     angular = []
     for k in range(e.shape[1]):
         # A purely rotational row is expressed as the angle itself (rad), so fusion can wrap it.
@@ -203,8 +210,13 @@ def measurement_from_fit(
             rows_z[k] *= f
             rows_h[k] *= f
             var[k] *= f * f
+            rows_sys[k, :] *= f
+            rows_sys[:, k] *= f
             angular.append(k)
-    return PoseMeasurement(t, source, rows_z, rows_h, np.diag(var), tuple(angular)), dropped6
+    rows_sys = 0.5 * (rows_sys + rows_sys.T)
+    return PoseMeasurement(
+        t, source, rows_z, rows_h, np.diag(var), tuple(angular), rows_sys
+    ), dropped6
 
 
 class ScanMatcher:
@@ -476,7 +488,7 @@ def _restamp(
         return m
     shift = _pose_after(position, rpy, prior, dt) - np.concatenate([position, rpy])
     shift[3:] = wrap_angle(shift[3:])
-    return PoseMeasurement(m.t + dt, m.source, m.z + m.H @ shift, m.H, m.R, m.angular_rows)
+    return replace(m, t=m.t + dt, z=m.z + m.H @ shift)
 
 
 def _landmark_views(res: ScanMatchResult) -> tuple[LandmarkView, ...]:

@@ -231,6 +231,10 @@ class PoseMeasurement:
     """(k, k) measurement covariance."""
     angular_rows: tuple[int, ...] = ()
     """Rows of ``z`` that are angles (residuals there are wrapped to (−π, π])."""
+    R_systematic: NDArray[np.float64] | None = None
+    """(k, k) the part of ``R`` that is the sensor's systematic error: the same from one scan
+    to the next while the scene sits still in the scanner's view (None: all of R is white).
+    A filter may model it as a correlated bias instead of independent noise."""
 
     def __post_init__(self) -> None:
         k = self.z.shape[0]
@@ -238,4 +242,8 @@ class PoseMeasurement:
             raise ValueError(
                 f"PoseMeasurement shapes disagree: z {self.z.shape}, H {self.H.shape}, "
                 f"R {self.R.shape}"
+            )
+        if self.R_systematic is not None and self.R_systematic.shape != (k, k):
+            raise ValueError(
+                f"PoseMeasurement R_systematic is {self.R_systematic.shape}, expected {(k, k)}"
             )

@@ -125,6 +125,38 @@ class EulerUpdateConfig(StrictModel):
     )
 
 
+class LaserBiasConfig(StrictModel):
+    """Per-scanner laser bias states: the scanner's systematic range error as a pose error that
+    changes as the landmarks move through its field of view (ESKF only)."""
+
+    enabled: bool = Field(
+        True,
+        description="Give each scanner six bias states (pose components). The LMS511's "
+        "systematic range error (±25–35 mm on the data sheet) depends on where a landmark "
+        "sits in range and beam angle, so the pose a scan gives is off by an amount that "
+        "changes as the vessel moves and stays while it holds still. Modelled as white noise "
+        "it would be averaged over many scans as if independent; as a state the IMU carries "
+        "the motion over the bias's correlation length, and the laser keeps the long-term "
+        "pose (the bias is bounded: no drift).",
+    )
+    correlation_length_m: float = Field(
+        3.0, gt=0.0,
+        description="Motion of the landmarks in the scan plane over which the bias "
+        "decorrelates (e^-1), m. Rotations count as rotation_length_m × angle.",
+    )
+    rotation_length_m: float = Field(
+        10.0, gt=0.0,
+        description="Lever that turns an in-plane rotation into landmark motion (a typical "
+        "target range), m.",
+    )
+    motion_step_m: float = Field(
+        0.05, gt=0.0,
+        description="The bias process steps once the landmarks have moved this far since its "
+        "last step, so that the estimate's millimetre jitter does not add up to a distance, "
+        "m.",
+    )
+
+
 class ThesisKfConfig(StrictModel):
     """The thesis baseline (eq. 4.28–4.32, table 4.1)."""
 
@@ -251,6 +283,10 @@ class FusionConfig(StrictModel):
     )
     euler_update: EulerUpdateConfig = Field(
         default_factory=EulerUpdateConfig, description="On-chip Euler roll/pitch update."
+    )
+    laser_bias: LaserBiasConfig = Field(
+        default_factory=LaserBiasConfig,
+        description="Per-scanner laser bias states (need map_anchors).",
     )
     map_anchors: bool = Field(
         True,

@@ -157,3 +157,35 @@ def kalman_update(P, H, R, y):  # pragma: no cover - compiled
     IKH = np.eye(n) - K @ H
     P_new = IKH @ P @ IKH.T + K @ R @ K.T
     return dx, 0.5 * (P_new + P_new.T), S, d2, True
+
+
+@njit(cache=True)
+def split_systematic(H, R, R_sys):  # pragma: no cover - compiled
+    """A laser measurement's white part and systematic part in pose components, in one compiled
+    call: ``R_white = R − R_sys`` (eigenvalues floored at 1 % of R's smallest diagonal element,
+    since R_sys is an estimate), ``pose_cov = H⁺ R_sys H⁺ᵀ`` with ``H⁺ = Hᵀ (H Hᵀ)⁻¹`` (H has
+    full row rank: only constrained directions are reported), and the pose components H
+    constrains."""
+    k = H.shape[0]
+    white = 0.5 * ((R - R_sys) + (R - R_sys).T)
+    floor = R[0, 0]
+    for i in range(k):
+        floor = min(floor, R[i, i])
+    floor *= 0.01
+    lam, vec = np.linalg.eigh(white)
+    if lam.min() < floor:
+        white = (vec * np.maximum(lam, floor)) @ vec.T
+    H_pinv = H.T @ np.linalg.inv(H @ H.T)
+    pose_cov = H_pinv @ R_sys @ H_pinv.T
+    measured = np.zeros(H.shape[1], dtype=np.bool_)
+    for j in range(H.shape[1]):
+        for i in range(k):
+            if H[i, j] != 0.0:
+                measured[j] = True
+    return white, pose_cov, measured
+
+
+def warm_up_kernels() -> None:
+    """Compile (or load from numba's cache) the kernels a synthetic warm-up run may not reach,
+    so that their first real call does not stall a runner."""
+    split_systematic(np.eye(3, 6), np.eye(3), 0.5 * np.eye(3))

@@ -73,7 +73,7 @@ from numpy.typing import NDArray
 from ..config.fusion import FusionConfig
 from ..frames import GRAVITY_M_S2, matrix_to_rpy, rot_z, skew, wrap_angle
 from ..types import ImuSample, Mount, Pose, PoseMeasurement, PoseStatus
-from ._kernels import kalman_update
+from ._kernels import kalman_update, split_systematic
 from ._kernels import propagate as _propagate_kernel
 from ._so3 import exp_so3, log_so3, orthonormalise, rpy_from_global_error_jacobian
 from .kalman import chi2_threshold
@@ -92,7 +92,9 @@ from .state import (
     ANCHOR_START,
     ATT,
     GYRO_BIAS,
+    LASER_BIAS_OFFSET,
     POS,
+    SLOT_SIZE,
     STATE_SIZE,
     VEL,
     ErrorIdx,
@@ -125,6 +127,18 @@ class _Event:
     action: Callable[[], None] | None = None
     euler: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
     """(innovation, Jacobian rows) of an on-chip Euler update applied after this step."""
+
+
+@dataclass(frozen=True)
+class _BiasTerms:
+    """A measurement's split into white noise and the systematic part the bias state carries."""
+
+    R_white: NDArray[np.float64]
+    """(k, k) R without its systematic part."""
+    pose_cov: NDArray[np.float64]
+    """(6, 6) the systematic part in pose components (the bias state's steady state)."""
+    measured: NDArray[np.bool_]
+    """(6,) pose components the measurement constrains (its motion decorrelates the bias)."""
 
 
 class Eskf(FilterBookkeeping):
@@ -178,6 +192,9 @@ class Eskf(FilterBookkeeping):
         self._recover_until = -math.inf
         self._reference_pose: Pose | None = None
         self._anchor_slots: dict[str, int] = {}
+        lb = c.laser_bias
+        self._bias_on = lb.enabled and c.map_anchors
+        self._bias_motion_weight = np.array([1.0] * 3 + [lb.rotation_length_m] * 3)
 
     # ------------------------------------------------------------------ properties
     @property
@@ -187,12 +204,12 @@ class Eskf(FilterBookkeeping):
 
     @property
     def P(self) -> NDArray[np.float64]:
-        """A copy of the (15 + 6 m, 15 + 6 m) error covariance (m map anchors)."""
+        """A copy of the (15 + 12 m, 15 + 12 m) error covariance (m scanner slots)."""
         return self._P.copy()
 
     @property
     def anchor_slots(self) -> dict[str, int]:
-        """Scanner name → map-anchor slot (its error components start at 15 + 6 · slot)."""
+        """Scanner name → slot (its anchor starts at 15 + 12 · slot, its laser bias 6 later)."""
         return dict(self._anchor_slots)
 
     # ------------------------------------------------------------------ set-up
@@ -458,22 +475,32 @@ class Eskf(FilterBookkeeping):
             # Grow; slots between (anchored later in time, but created earlier in a replay's
             # order) stay inert placeholders — zero value, zero covariance — until their clone.
             n = self._P.shape[0]
-            grow = ANCHOR_SIZE * (slot + 1 - count)
+            grow = SLOT_SIZE * (slot + 1 - count)
             grown = np.zeros((n + grow, n + grow))
             grown[:n, :n] = self._P
             self._P = grown
-            x.anchors = np.vstack([x.anchors, np.zeros((slot + 1 - count, ANCHOR_SIZE))])
+            rows = np.zeros((slot + 1 - count, ANCHOR_SIZE))
+            x.anchors = np.vstack([x.anchors, rows])
+            x.laser_bias = np.vstack([x.laser_bias, rows])
+            x.bias_pose = np.vstack([x.bias_pose, rows])
             self._sync_size()
         J = np.zeros_like(self._J_pose)
         J[0:3, POS] = np.eye(3)
         J[3:6, ATT] = rpy_from_global_error_jacobian(rpy)
         P = self._P
+        start = ANCHOR_START + SLOT_SIZE * slot
+        bias = slice(start + LASER_BIAS_OFFSET, start + SLOT_SIZE)
+        # The map is this scan: its bias relative to the map is zero, exactly.
+        P[bias, :] = 0.0
+        P[:, bias] = 0.0
         PJt = P @ J.T
-        block = slice(ANCHOR_START + ANCHOR_SIZE * slot, ANCHOR_START + ANCHOR_SIZE * (slot + 1))
+        block = slice(start, start + ANCHOR_SIZE)
         P[block, :] = PJt.T
         P[:, block] = PJt
         P[block, block] = J @ PJt
         x.anchors[slot] = nominal
+        x.laser_bias[slot] = 0.0
+        x.bias_pose[slot] = np.concatenate([x.p, rpy])
 
     def _sync_size(self) -> None:
         """Resize the scratch matrices to the error state's current size."""
@@ -524,15 +551,16 @@ class Eskf(FilterBookkeeping):
         before_p, before_R = self._output_state(now)
         state_p_before = self._x.p.copy()
         outcome: dict[str, object] = {}
+        bias = self._bias_terms(m)
 
         def action() -> None:
             if "done" in outcome:  # replay of an already-decided measurement
                 if outcome.get("accepted", False):
-                    self._apply(m, gate=False)
+                    self._apply(m, gate=False, bias=bias)
                 return
             if lost:
                 self._relocalise()
-            result = self._apply(m, gate=gate_mode == "chi2" and not lost)
+            result = self._apply(m, gate=gate_mode == "chi2" and not lost, bias=bias)
             outcome.update(result)
             outcome["done"] = True
 
@@ -565,29 +593,51 @@ class Eskf(FilterBookkeeping):
             rows=k, y=outcome["y"], S=outcome["S"],  # type: ignore[arg-type]
         )
 
-    def _apply(self, m: PoseMeasurement, gate: bool) -> dict[str, object]:
+    def _bias_terms(self, m: PoseMeasurement) -> _BiasTerms | None:
+        """What the laser-bias model needs from ``m``, computed once per measurement (a late
+        measurement is re-applied on every rewind)."""
+        if not self._bias_on or m.R_systematic is None:
+            return None
+        white, pose_cov, measured = split_systematic(
+            np.ascontiguousarray(m.H, dtype=np.float64),
+            np.ascontiguousarray(m.R, dtype=np.float64),
+            np.ascontiguousarray(m.R_systematic, dtype=np.float64),
+        )
+        return _BiasTerms(np.ascontiguousarray(white), pose_cov, measured)
+
+    def _apply(
+        self, m: PoseMeasurement, gate: bool, bias: _BiasTerms | None = None
+    ) -> dict[str, object]:
         """Error-state update with measurement ``m`` at the current state; returns the gate
         numbers and ``accepted``."""
         x = self._x
         rpy = matrix_to_rpy(x.R)
         pose = np.concatenate([x.p, rpy])
+        body_pose = np.concatenate([x.p, rpy])
+        pose = body_pose
         J = self._J_pose
         J[3:6, ATT] = rpy_from_global_error_jacobian(rpy)
+        P = self._P
+        R = np.ascontiguousarray(m.R, dtype=np.float64)
         slot = self._anchor_slots.get(m.source)
+        decay = None
         if slot is not None and slot < x.anchors.shape[0]:
-            # The scanner's map is off by its anchor: z = H (pose − a), ∂z/∂δa = −H.
-            pose = pose - x.anchors[slot]
+            # The scanner's map is off by its anchor and its scans by their bias:
+            # z = H (pose − a − b), ∂z/∂δa = ∂z/∂δb = −H.
+            pose = pose - x.anchors[slot] - x.laser_bias[slot]
             J = J.copy()
-            start = ANCHOR_START + ANCHOR_SIZE * slot
+            start = ANCHOR_START + SLOT_SIZE * slot
             J[:, start:start + ANCHOR_SIZE] = -np.eye(ANCHOR_SIZE)
+            if bias is not None:
+                J[:, start + LASER_BIAS_OFFSET:start + SLOT_SIZE] = -np.eye(ANCHOR_SIZE)
+                decay, P = self._decorrelated_bias(slot, bias, body_pose)
+                R = bias.R_white
         y = m.z - m.H @ pose
         if m.angular_rows:
             rows = list(m.angular_rows)
             y[rows] = wrap_angle(y[rows])
         H = np.ascontiguousarray(m.H @ J)
-        dx, P_new, S, d2, ok = kalman_update(
-            self._P, H, np.ascontiguousarray(m.R, dtype=np.float64), np.ascontiguousarray(y)
-        )
+        dx, P_new, S, d2, ok = kalman_update(P, H, R, np.ascontiguousarray(y))
         if not ok:
             return {"accepted": False, "d2": math.nan, "y": y, "S": S}
         out: dict[str, object] = {"d2": d2, "y": y, "S": S}
@@ -598,9 +648,36 @@ class Eskf(FilterBookkeeping):
                 out["accepted"] = False
                 return out
         self._P = P_new
+        if decay is not None:
+            x.laser_bias[slot] *= decay
+            x.bias_pose[slot] = body_pose
         self._inject(dx)
         out["accepted"] = True
         return out
+
+    def _decorrelated_bias(
+        self, slot: int, bias: _BiasTerms, body_pose: NDArray[np.float64]
+    ) -> tuple[float | None, NDArray[np.float64]]:
+        """The Gauss–Markov step of a slot's laser bias over the in-plane motion since the pose
+        of its last step, once that exceeds ``motion_step_m``: ``b ← φ b``, ``P_bb ← φ² P_bb + (1 − φ²) Σ``, φ = e^(−s/L), where s
+        is the motion along the pose components this scanner measures (rotations times
+        ``rotation_length_m``) and Σ is the measurement's ``R_systematic`` in pose components.
+        Returns φ (None: no step) and the covariance to update (a copy after a step: a
+        rejected measurement leaves the state as it was)."""
+        motion = body_pose - self._x.bias_pose[slot]
+        motion[3:] = wrap_angle(motion[3:])
+        s = float(np.linalg.norm((self._bias_motion_weight * motion)[bias.measured]))
+        if s < self.cfg.laser_bias.motion_step_m:
+            # Not moved yet (the estimate's own jitter must not add up to a distance).
+            return None, self._P
+        phi = math.exp(-s / self.cfg.laser_bias.correlation_length_m)
+        P = self._P.copy()
+        start = ANCHOR_START + SLOT_SIZE * slot + LASER_BIAS_OFFSET
+        block = slice(start, start + ANCHOR_SIZE)
+        P[block, :] *= phi
+        P[:, block] *= phi
+        P[block, block] += (1.0 - phi * phi) * bias.pose_cov
+        return phi, P
 
     def _inject(self, dx: NDArray[np.float64]) -> None:
         x = self._x
@@ -611,10 +688,14 @@ class Eskf(FilterBookkeeping):
         x.b_g += dx[GYRO_BIAS]
         x.b_a += dx[ACCEL_BIAS]
         if x.anchors.shape[0]:
-            x.anchors += dx[ANCHOR_START:].reshape(-1, ANCHOR_SIZE)
-        G = self._I.copy()
-        G[ATT, ATT] += 0.5 * skew(dtheta)
-        self._P = G @ self._P @ G.T
+            slots = dx[ANCHOR_START:].reshape(-1, SLOT_SIZE)
+            x.anchors += slots[:, :ANCHOR_SIZE]
+            x.laser_bias += slots[:, LASER_BIAS_OFFSET:]
+        # P ← G P Gᵀ with G = I except G[ATT, ATT] = I + ½[δθ]×: only those rows and columns.
+        G_att = np.eye(3) + 0.5 * skew(dtheta)
+        P = self._P
+        P[ATT, :] = G_att @ P[ATT, :]
+        P[:, ATT] = P[:, ATT] @ G_att.T
 
     def _relocalise(self) -> None:
         """After LOST (or a coast that drifted past the gate): forget the position, velocity and

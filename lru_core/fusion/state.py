@@ -27,10 +27,15 @@ block     index  meaning
 δb_a      12–14  accelerometer bias error in B, m/s²
 ========  =====  ==========================================================================
 
-Map anchors (stochastic clones, :meth:`lru_core.fusion.eskf.Eskf.anchor_map`): each scanner
-whose landmark map has been built appends six components after the 15 above, slot ``k`` at
-``ANCHOR_START + 6 k`` — the error of the prior pose ``(x, y, z, roll, pitch, yaw)`` the map was
-built from (m, rad), constant after its creation.
+Per-scanner slots (:meth:`lru_core.fusion.eskf.Eskf.anchor_map`): each scanner whose landmark
+map has been built appends ``SLOT_SIZE = 12`` components after the 15 above, slot ``k`` at
+``ANCHOR_START + 12 k``, both in pose-component space ``(x, y, z, roll, pitch, yaw)`` (m, rad):
+
+* ``+0…5`` the map anchor — the error of the prior pose the map was built from, constant after
+  its creation;
+* ``+6…11`` the laser bias — that scanner's systematic error as a pose (a first-order
+  Gauss–Markov process over the distance its landmarks move in its scan plane, zero when the
+  map is built).
 
 State of the thesis baseline (:class:`WienerIdx`, eq. 4.28): ``[x, ẋ, y, ẏ, z, ż, θ_roll]``.
 """
@@ -72,6 +77,12 @@ ANCHOR_START = STATE_SIZE
 
 ANCHOR_SIZE = 6
 """Components per map anchor: x, y, z, roll, pitch, yaw (pose-component space)."""
+
+LASER_BIAS_OFFSET = ANCHOR_SIZE
+"""Offset of a slot's laser-bias components (same pose-component space) from the slot start."""
+
+SLOT_SIZE = 2 * ANCHOR_SIZE
+"""Error components per scanner slot: the map anchor, then the laser bias."""
 
 POS = slice(ErrorIdx.PX, ErrorIdx.PZ + 1)
 VEL = slice(ErrorIdx.VX, ErrorIdx.VZ + 1)
@@ -116,7 +127,12 @@ class NominalState:
     anchors: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 6)))
     """(m, 6) nominal map anchors, one row per anchored scanner: the pose components
     (x, y, z m, roll, pitch, yaw rad) to subtract from the body pose to predict that scanner's
-    measurements (``z = H (pose − anchor)``)."""
+    measurements (``z = H (pose − anchor − laser_bias)``)."""
+    laser_bias: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 6)))
+    """(m, 6) nominal laser bias per slot (same components as ``anchors``)."""
+    bias_pose: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 6)))
+    """(m, 6) the body pose at which each slot's laser bias was last decorrelated (its
+    Gauss–Markov process runs over the motion since then)."""
 
     @classmethod
     def zero(cls) -> "NominalState":
@@ -125,5 +141,5 @@ class NominalState:
     def copy(self) -> "NominalState":
         return NominalState(
             self.p.copy(), self.v.copy(), self.R.copy(), self.b_g.copy(), self.b_a.copy(),
-            self.anchors.copy(),
+            self.anchors.copy(), self.laser_bias.copy(), self.bias_pose.copy(),
         )

@@ -265,3 +265,28 @@ def test_vertical_scanner_and_a_wall_not_square_to_x_under_roll(mode):
     else:
         pitch_err = [abs(r.measurement.z[-1] - truth[4]) for r in results[4:]]
         assert min(pitch_err) > np.deg2rad(0.2), np.rad2deg(pitch_err)
+
+
+@pytest.mark.parametrize("scene_name", ["pillar_field", "one_wall"])
+def test_measurement_reports_its_systematic_part_within_its_covariance(scene_name):
+    # R_systematic is the per-landmark range-bias part of R plus the configured systematic
+    # floor: positive semi-definite and never more than R (the rest is white noise), for full
+    # and for reduced (one-wall) measurements alike.
+    scene = pillar_field_scene() if scene_name == "pillar_field" else Scene(
+        [Wall(10.0, -3.0, 10.0, 3.0)]
+    )
+    poses = [((0, 0, 0), (0, 0, 0)), ((0.05, 0.02, 0), (0, 0, 0.004))]
+    priors = [(np.zeros(3), np.zeros(3)), (np.array([0.06, 0.03, 0.0]), np.zeros(3))]
+    _, (_, res) = _run(scene, poses, priors)
+    m = res.measurement
+    assert m.R_systematic is not None and m.R_systematic.shape == m.R.shape
+    assert np.linalg.eigvalsh(m.R_systematic).min() > -1e-12
+    assert np.linalg.eigvalsh(m.R - m.R_systematic).min() > -1e-9 * np.abs(m.R).max()
+    # With per-landmark biases of σ = 1 cm, the systematic part is most of a scan's error.
+    assert np.trace(m.R_systematic) > 0.5 * np.trace(m.R)
+    no_bias = PipelineConfig.model_validate(
+        {"icp": {"landmark_bias_sigma_m": 0.0, "systematic_sigma_m": 0.0,
+                 "systematic_sigma_deg": 0.0}}
+    )
+    _, (_, plain) = _run(scene, poses, priors, cfg=no_bias)
+    np.testing.assert_allclose(plain.measurement.R_systematic, 0.0, atol=1e-15)

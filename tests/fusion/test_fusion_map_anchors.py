@@ -10,7 +10,7 @@ import pytest
 from lru_core.config.fusion import FusionConfig
 from lru_core.frames import wrap_angle
 from lru_core.fusion import Eskf, ThesisWienerKf
-from lru_core.fusion.state import ANCHOR_START, STATE_SIZE
+from lru_core.fusion.state import ANCHOR_START, SLOT_SIZE, STATE_SIZE
 from lru_core.fusion.synthetic import ImuErrorModel, sine_trajectory, synth_imu, truth_pose
 from lru_core.types import PoseAxis, PoseMeasurement
 
@@ -128,7 +128,7 @@ def test_anchors_survive_late_measurement_replay() -> None:
     late = t > 3.0
     assert np.all(np.percentile(np.abs(err_p[late]), 95, axis=0) < 0.005)
     assert np.rad2deg(np.percentile(np.abs(err_a[late, 1]), 95)) < 0.03
-    assert flt.P.shape == (STATE_SIZE + 12, STATE_SIZE + 12)
+    assert flt.P.shape == (STATE_SIZE + 2 * SLOT_SIZE, STATE_SIZE + 2 * SLOT_SIZE)
 
 
 def test_anchor_clone_copies_covariance_and_cross_covariance() -> None:
@@ -145,7 +145,7 @@ def test_anchor_clone_copies_covariance_and_cross_covariance() -> None:
     flt.anchor_map("vertical", flt.t)
     P = flt.P
     a = slice(ANCHOR_START, ANCHOR_START + 6)
-    assert P.shape == (STATE_SIZE + 6, STATE_SIZE + 6)
+    assert P.shape == (STATE_SIZE + SLOT_SIZE, STATE_SIZE + SLOT_SIZE)
     np.testing.assert_allclose(P[:STATE_SIZE, :STATE_SIZE], P_before)
     # Position components: an exact copy of δp, including its correlation with δv.
     np.testing.assert_allclose(P[a, a][:3, :3], P_before[:3, :3])
@@ -155,7 +155,7 @@ def test_anchor_clone_copies_covariance_and_cross_covariance() -> None:
     for s in imu[15:]:
         flt.predict_to(s)
     flt.anchor_map("vertical", flt.t)
-    assert flt.P.shape == (STATE_SIZE + 6, STATE_SIZE + 6)
+    assert flt.P.shape == (STATE_SIZE + SLOT_SIZE, STATE_SIZE + SLOT_SIZE)
 
 
 def test_thesis_baseline_anchor_map_is_a_no_op() -> None:

@@ -1,0 +1,127 @@
+"""ESKF laser-bias states: a scanner's systematic error that follows the motion (a Gauss–Markov
+process over the distance its landmarks move) instead of white noise."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from lru_core.config.fusion import FusionConfig, LaserBiasConfig
+from lru_core.fusion import Eskf
+from lru_core.fusion.state import ANCHOR_START, LASER_BIAS_OFFSET, SLOT_SIZE
+from lru_core.fusion.synthetic import ImuErrorModel, sine_trajectory, synth_imu, truth_pose
+from lru_core.types import PoseAxis, PoseMeasurement
+
+SEED = 5
+RATE_HZ = 25.0
+WHITE_M = 0.002
+WHITE_RAD = float(np.deg2rad(0.01))
+SYSTEMATIC_M = 0.01
+SYSTEMATIC_RAD = float(np.deg2rad(0.05))
+AXES = {"horizontal": [PoseAxis.X, PoseAxis.Y, PoseAxis.YAW],
+        "vertical": [PoseAxis.X, PoseAxis.Z, PoseAxis.PITCH]}
+
+
+def _systematic_error(pose: np.ndarray, axes: list[PoseAxis], phase: float) -> np.ndarray:
+    """A smooth, repeatable function of where the scanner sees its landmarks from (like a
+    range-error pattern): up to 2 cm on each translation row, varying over metres of motion
+    along the axes this scanner measures; zero at the reference; the angle row unbiased."""
+    def pattern(p: np.ndarray) -> np.ndarray:
+        a, b = p[axes[0]], p[axes[1]]
+        return 0.02 * np.array([np.sin(1.5 * b + 2.0 * a + phase),
+                                np.sin(1.2 * b - 3.0 * a + 2.0 * phase), 0.0])
+    return pattern(pose) - pattern(np.zeros(6))
+
+
+def _measurements(traj, t0: float, duration: float, rng) -> list[PoseMeasurement]:
+    out = []
+    for k, (source, axes) in enumerate(AXES.items()):
+        t = np.arange(t0 + 0.5 * k / RATE_HZ, duration, 1.0 / RATE_HZ)
+        truth = truth_pose(traj, t, t0)
+        H = np.zeros((3, 6))
+        H[np.arange(3), axes] = 1.0
+        R_white = np.diag([WHITE_M**2, WHITE_M**2, WHITE_RAD**2])
+        R_sys = np.diag([SYSTEMATIC_M**2, SYSTEMATIC_M**2, SYSTEMATIC_RAD**2])
+        for i in range(len(t)):
+            bias = _systematic_error(truth[i], axes, phase=1.0 + k)
+            z = truth[i, axes] + bias + rng.normal(size=3) * np.sqrt(np.diag(R_white))
+            out.append(PoseMeasurement(float(t[i]), source, z, H.copy(), R_white + R_sys, (2,),
+                                       R_sys.copy()))
+    out.sort(key=lambda m: m.t)
+    return out
+
+
+def _run(bias_enabled: bool, amplitude=(0.0, 1.0, 0.8), duration=40.0):
+    rng = np.random.default_rng(SEED)
+    traj = sine_trajectory(amplitude_m=amplitude, frequency_hz=(0.1, 0.12, 0.17),
+                           phase_rad=(0.0, 0.4, 1.1))
+    t_imu = np.arange(0.0, duration, 0.01)
+    imu = synth_imu(traj, t_imu, rng, ImuErrorModel())
+    flt = Eskf(FusionConfig(laser_bias=LaserBiasConfig(enabled=bias_enabled)))
+    flt.initialise(imu[0].t, imu[0])
+    t0 = 0.2
+    measurements = _measurements(traj, t0, duration, rng)
+    errors, j, anchored, bias_var = [], 0, set(), {}
+    for sample in imu[1:]:
+        while j < len(measurements) and measurements[j].t <= sample.t:
+            m = measurements[j]
+            if j == 0:
+                flt.set_reference(m.t)
+            if m.source not in anchored:
+                flt.anchor_map(m.source, m.t)
+                anchored.add(m.source)
+            flt.update(m)
+            j += 1
+        flt.predict_to(sample)
+        if round(sample.t, 2) in (3.0, duration - 0.5):
+            bias_var[round(sample.t, 2)] = _bias_variances(flt)
+        if sample.t > 5.0:
+            pose = flt.pose(sample.t)
+            errors.append(pose.position - truth_pose(traj, np.array([sample.t]), t0)[0, :3])
+    return flt, np.abs(np.array(errors)), bias_var
+
+
+def _bias_variances(flt: Eskf) -> np.ndarray:
+    P = flt.P
+    out = []
+    for slot in flt.anchor_slots.values():
+        start = ANCHOR_START + SLOT_SIZE * slot + LASER_BIAS_OFFSET
+        out.append(np.diag(P)[start:start + 6])
+    return np.array(out)
+
+
+def test_motion_dependent_laser_error_is_carried_by_the_imu_not_the_output():
+    # The laser's error repeats with where the vessel is (a systematic pattern, 2 cm), which
+    # white measurement noise would average as if independent and pass straight through.
+    _, err_white, _ = _run(bias_enabled=False)
+    _, err_bias, var = _run(bias_enabled=True)
+    p95_white = np.percentile(err_white, 95, axis=0)
+    p95_bias = np.percentile(err_bias, 95, axis=0)
+    assert p95_white[:2].min() > 0.015  # the pattern reaches the output without the bias states
+    assert np.all(p95_bias[:2] < 0.75 * p95_white[:2]), (p95_bias, p95_white)
+    assert p95_bias[2] < 0.95 * p95_white[2], (p95_bias, p95_white)
+    # Moving, each bias approaches its steady state: R_systematic in pose components.
+    assert var[39.5][0, PoseAxis.Y] > 0.3 * SYSTEMATIC_M**2
+
+
+def test_bias_does_not_grow_while_the_scene_holds_still():
+    # The map is the first scan, so its bias relative to the map is zero; without motion it has
+    # no reason to change (the estimate's jitter is not motion): the laser keeps its weight.
+    _, err, var = _run(bias_enabled=True, amplitude=(0.0, 0.0, 0.0), duration=20.0)
+    assert np.all(var[19.5] <= var[3.0] + 1e-15)  # updates only ever shrink it
+    assert var[19.5].max() < 0.5 * SYSTEMATIC_M**2
+    assert np.percentile(err, 95) < 0.003
+
+
+def test_a_rejected_measurement_leaves_the_bias_untouched():
+    flt, _, _ = _run(bias_enabled=True, duration=8.0)
+    before_P = flt.P
+    before_bias = flt.nominal.laser_bias.copy()
+    pose = flt.pose()
+    H = np.zeros((3, 6))
+    H[np.arange(3), AXES["horizontal"]] = 1.0
+    z = np.array([pose.position[0] + 1.0, pose.position[1], pose.rpy[2]])  # a 1 m outlier
+    R = np.eye(3) * 1e-4
+    report = flt.update(PoseMeasurement(flt.t, "horizontal", z, H, R, (2,), 0.5 * R))
+    assert not report.accepted and report.reason == "chi2"
+    np.testing.assert_array_equal(flt.nominal.laser_bias, before_bias)
+    np.testing.assert_array_equal(flt.P, before_P)
