@@ -140,9 +140,10 @@ class LaserBiasConfig(StrictModel):
         "pose (the bias is bounded: no drift).",
     )
     correlation_length_m: float = Field(
-        3.0, gt=0.0,
-        description="Motion of the landmarks in the scan plane over which the bias "
-        "decorrelates (e^-1), m. Rotations count as rotation_length_m × angle.",
+        1.5, gt=0.0,
+        description="Motion of the scanner's view of its landmarks over which the bias "
+        "decorrelates (e^-1), and the distance from where its map was built over which it "
+        "grows to its full σ, m. Rotations count as rotation_length_m × angle.",
     )
     rotation_length_m: float = Field(
         10.0, gt=0.0,
@@ -150,10 +151,9 @@ class LaserBiasConfig(StrictModel):
         "target range), m.",
     )
     motion_step_m: float = Field(
-        0.05, gt=0.0,
-        description="The bias process steps once the landmarks have moved this far since its "
-        "last step, so that the estimate's millimetre jitter does not add up to a distance, "
-        "m.",
+        0.02, gt=0.0,
+        description="The bias process steps once the view has moved this far since its last "
+        "step, so that the measurements' millimetre noise does not add up to a distance, m.",
     )
 
 

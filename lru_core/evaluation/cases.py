@@ -140,5 +140,13 @@ def run_all(
         return [_run_job(j) for j in jobs]
     from concurrent.futures import ProcessPoolExecutor
 
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    with ProcessPoolExecutor(max_workers=workers, initializer=_single_threaded_worker) as pool:
         return list(pool.map(_run_job, jobs))
+
+
+def _single_threaded_worker() -> None:
+    """One thread per worker process: the simulator's parallel loops in one worker would
+    otherwise steal the other worker's core while it times its laser updates."""
+    import numba
+
+    numba.set_num_threads(1)

@@ -164,8 +164,7 @@ def split_systematic(H, R, R_sys):  # pragma: no cover - compiled
     """A laser measurement's white part and systematic part in pose components, in one compiled
     call: ``R_white = R − R_sys`` (eigenvalues floored at 1 % of R's smallest diagonal element,
     since R_sys is an estimate), ``pose_cov = H⁺ R_sys H⁺ᵀ`` with ``H⁺ = Hᵀ (H Hᵀ)⁻¹`` (H has
-    full row rank: only constrained directions are reported), and the pose components H
-    constrains."""
+    full row rank: only constrained directions are reported), and H⁺."""
     k = H.shape[0]
     white = 0.5 * ((R - R_sys) + (R - R_sys).T)
     floor = R[0, 0]
@@ -177,12 +176,7 @@ def split_systematic(H, R, R_sys):  # pragma: no cover - compiled
         white = (vec * np.maximum(lam, floor)) @ vec.T
     H_pinv = H.T @ np.linalg.inv(H @ H.T)
     pose_cov = H_pinv @ R_sys @ H_pinv.T
-    measured = np.zeros(H.shape[1], dtype=np.bool_)
-    for j in range(H.shape[1]):
-        for i in range(k):
-            if H[i, j] != 0.0:
-                measured[j] = True
-    return white, pose_cov, measured
+    return white, pose_cov, H_pinv
 
 
 def warm_up_kernels() -> None:

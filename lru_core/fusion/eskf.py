@@ -137,8 +137,10 @@ class _BiasTerms:
     """(k, k) R without its systematic part."""
     pose_cov: NDArray[np.float64]
     """(6, 6) the systematic part in pose components (the bias state's steady state)."""
-    measured: NDArray[np.bool_]
-    """(6,) pose components the measurement constrains (its motion decorrelates the bias)."""
+    H_pinv: NDArray[np.float64]
+    """(6, k) ``Hᵀ (H Hᵀ)⁻¹``."""
+    row_weight: NDArray[np.float64]
+    """(k,) metres per unit of each row (``rotation_length_m`` for angle rows, else 1)."""
 
 
 class Eskf(FilterBookkeeping):
@@ -483,6 +485,7 @@ class Eskf(FilterBookkeeping):
             x.anchors = np.vstack([x.anchors, rows])
             x.laser_bias = np.vstack([x.laser_bias, rows])
             x.bias_pose = np.vstack([x.bias_pose, rows])
+            x.map_view = np.vstack([x.map_view, rows])
             self._sync_size()
         J = np.zeros_like(self._J_pose)
         J[0:3, POS] = np.eye(3)
@@ -500,7 +503,10 @@ class Eskf(FilterBookkeeping):
         P[block, block] = J @ PJt
         x.anchors[slot] = nominal
         x.laser_bias[slot] = 0.0
-        x.bias_pose[slot] = np.concatenate([x.p, rpy])
+        # The map's own view: its first measurement reads ≈ 0 there (a prior-placed map reads
+        # its prior pose; the first step then comes one motion_step_m later at most).
+        x.bias_pose[slot] = np.concatenate([x.p, rpy]) - nominal
+        x.map_view[slot] = x.bias_pose[slot]
 
     def _sync_size(self) -> None:
         """Resize the scratch matrices to the error state's current size."""
@@ -595,15 +601,20 @@ class Eskf(FilterBookkeeping):
 
     def _bias_terms(self, m: PoseMeasurement) -> _BiasTerms | None:
         """What the laser-bias model needs from ``m``, computed once per measurement (a late
-        measurement is re-applied on every rewind)."""
-        if not self._bias_on or m.R_systematic is None:
+        measurement is re-applied on every rewind). None (the whole R as white noise) until
+        the pose is OK: before that the scans are de-skewed and levelled with a prior whose
+        velocity and tilt are still unknown, an error that is neither white nor the sensor's
+        pattern and that only the full R covers."""
+        if not self._bias_on or m.R_systematic is None or self.status is not PoseStatus.OK:
             return None
-        white, pose_cov, measured = split_systematic(
+        white, pose_cov, H_pinv = split_systematic(
             np.ascontiguousarray(m.H, dtype=np.float64),
             np.ascontiguousarray(m.R, dtype=np.float64),
             np.ascontiguousarray(m.R_systematic, dtype=np.float64),
         )
-        return _BiasTerms(np.ascontiguousarray(white), pose_cov, measured)
+        row_weight = np.ones(m.z.shape[0])
+        row_weight[list(m.angular_rows)] = self.cfg.laser_bias.rotation_length_m
+        return _BiasTerms(np.ascontiguousarray(white), pose_cov, H_pinv, row_weight)
 
     def _apply(
         self, m: PoseMeasurement, gate: bool, bias: _BiasTerms | None = None
@@ -613,14 +624,13 @@ class Eskf(FilterBookkeeping):
         x = self._x
         rpy = matrix_to_rpy(x.R)
         pose = np.concatenate([x.p, rpy])
-        body_pose = np.concatenate([x.p, rpy])
-        pose = body_pose
+        pose = np.concatenate([x.p, rpy])
         J = self._J_pose
         J[3:6, ATT] = rpy_from_global_error_jacobian(rpy)
         P = self._P
         R = np.ascontiguousarray(m.R, dtype=np.float64)
         slot = self._anchor_slots.get(m.source)
-        decay = None
+        step = None
         if slot is not None and slot < x.anchors.shape[0]:
             # The scanner's map is off by its anchor and its scans by their bias:
             # z = H (pose − a − b), ∂z/∂δa = ∂z/∂δb = −H.
@@ -630,7 +640,9 @@ class Eskf(FilterBookkeeping):
             J[:, start:start + ANCHOR_SIZE] = -np.eye(ANCHOR_SIZE)
             if bias is not None:
                 J[:, start + LASER_BIAS_OFFSET:start + SLOT_SIZE] = -np.eye(ANCHOR_SIZE)
-                decay, P = self._decorrelated_bias(slot, bias, body_pose)
+                step = self._decorrelated_bias(slot, m, bias)
+                if step is not None:
+                    P = step[1]
                 R = bias.R_white
         y = m.z - m.H @ pose
         if m.angular_rows:
@@ -648,36 +660,53 @@ class Eskf(FilterBookkeeping):
                 out["accepted"] = False
                 return out
         self._P = P_new
-        if decay is not None:
-            x.laser_bias[slot] *= decay
-            x.bias_pose[slot] = body_pose
+        if step is not None:
+            x.laser_bias[slot] *= step[0]
+            x.bias_pose[slot] += step[2]
         self._inject(dx)
         out["accepted"] = True
         return out
 
     def _decorrelated_bias(
-        self, slot: int, bias: _BiasTerms, body_pose: NDArray[np.float64]
-    ) -> tuple[float | None, NDArray[np.float64]]:
-        """The Gauss–Markov step of a slot's laser bias over the in-plane motion since the pose
-        of its last step, once that exceeds ``motion_step_m``: ``b ← φ b``, ``P_bb ← φ² P_bb + (1 − φ²) Σ``, φ = e^(−s/L), where s
-        is the motion along the pose components this scanner measures (rotations times
-        ``rotation_length_m``) and Σ is the measurement's ``R_systematic`` in pose components.
-        Returns φ (None: no step) and the covariance to update (a copy after a step: a
-        rejected measurement leaves the state as it was)."""
-        motion = body_pose - self._x.bias_pose[slot]
-        motion[3:] = wrap_angle(motion[3:])
-        s = float(np.linalg.norm((self._bias_motion_weight * motion)[bias.measured]))
+        self, slot: int, m: PoseMeasurement, bias: _BiasTerms
+    ) -> tuple[float, NDArray[np.float64], NDArray[np.float64]] | None:
+        """The Gauss–Markov step of a slot's laser bias once the scanner's view has moved
+        ``motion_step_m`` since its last step: ``b ← φ b``, ``P_bb ← φ² P_bb + (1 − φ²) g Σ``
+        with φ = e^(−s/L) for the step s, and g = 1 − e^(−d/L) for the distance d of the view
+        from the map's: the bias is zero where the map was built and can only grow with the
+        distance from there, up to Σ, the measurement's ``R_systematic`` in pose components.
+        Distances are along the measurement's rows (angles times ``rotation_length_m``).
+
+        The view is what the measurement says (where the scanner sees its landmarks from), not
+        the filter's own corrections, and its noise does not add up below the step. Returns φ,
+        the covariance to update (a copy: a rejected measurement leaves the state as it was)
+        and the step of the slot's view; None if the view has not moved far enough."""
+        x = self._x
+        moved = self._view_distance(m, bias, x.bias_pose[slot])
+        s = float(np.linalg.norm(bias.row_weight * moved))
         if s < self.cfg.laser_bias.motion_step_m:
-            # Not moved yet (the estimate's own jitter must not add up to a distance).
-            return None, self._P
-        phi = math.exp(-s / self.cfg.laser_bias.correlation_length_m)
+            return None
+        length = self.cfg.laser_bias.correlation_length_m
+        d = float(np.linalg.norm(bias.row_weight * self._view_distance(m, bias, x.map_view[slot])))
+        phi = math.exp(-s / length)
         P = self._P.copy()
         start = ANCHOR_START + SLOT_SIZE * slot + LASER_BIAS_OFFSET
         block = slice(start, start + ANCHOR_SIZE)
         P[block, :] *= phi
         P[:, block] *= phi
-        P[block, block] += (1.0 - phi * phi) * bias.pose_cov
-        return phi, P
+        P[block, block] += (1.0 - phi * phi) * (1.0 - math.exp(-d / length)) * bias.pose_cov
+        return phi, P, bias.H_pinv @ moved
+
+    @staticmethod
+    def _view_distance(
+        m: PoseMeasurement, bias: _BiasTerms, view: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """``z − H view`` (k,), angle rows wrapped."""
+        moved = m.z - m.H @ view
+        if m.angular_rows:
+            rows = list(m.angular_rows)
+            moved[rows] = wrap_angle(moved[rows])
+        return moved
 
     def _inject(self, dx: NDArray[np.float64]) -> None:
         x = self._x

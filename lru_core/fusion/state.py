@@ -131,8 +131,11 @@ class NominalState:
     laser_bias: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 6)))
     """(m, 6) nominal laser bias per slot (same components as ``anchors``)."""
     bias_pose: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 6)))
-    """(m, 6) the body pose at which each slot's laser bias was last decorrelated (its
-    Gauss–Markov process runs over the motion since then)."""
+    """(m, 6) where each slot's scanner saw its landmarks from (its measurement ``H⁺ z``) when
+    its laser bias last stepped (the Gauss–Markov process runs over the motion since then)."""
+    map_view: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 6)))
+    """(m, 6) where each slot's scanner saw its landmarks from when its map was built (the
+    bias is zero there and can grow only with the distance from it)."""
 
     @classmethod
     def zero(cls) -> "NominalState":
@@ -142,4 +145,5 @@ class NominalState:
         return NominalState(
             self.p.copy(), self.v.copy(), self.R.copy(), self.b_g.copy(), self.b_a.copy(),
             self.anchors.copy(), self.laser_bias.copy(), self.bias_pose.copy(),
+            self.map_view.copy(),
         )

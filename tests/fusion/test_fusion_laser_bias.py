@@ -99,8 +99,9 @@ def test_motion_dependent_laser_error_is_carried_by_the_imu_not_the_output():
     assert p95_white[:2].min() > 0.015  # the pattern reaches the output without the bias states
     assert np.all(p95_bias[:2] < 0.75 * p95_white[:2]), (p95_bias, p95_white)
     assert p95_bias[2] < 0.95 * p95_white[2], (p95_bias, p95_white)
-    # Moving, each bias approaches its steady state: R_systematic in pose components.
-    assert var[39.5][0, PoseAxis.Y] > 0.3 * SYSTEMATIC_M**2
+    # Moving, the bias variance has grown from zero towards R_systematic (in pose components),
+    # as far as the distance from where the map was built allows.
+    assert 0.1 * SYSTEMATIC_M**2 < var[39.5][0, PoseAxis.Y] < SYSTEMATIC_M**2
 
 
 def test_bias_does_not_grow_while_the_scene_holds_still():
