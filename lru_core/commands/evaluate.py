@@ -22,12 +22,22 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--cases", help="comma-separated case names (default: all)")
     parser.add_argument("--no-thesis", action="store_true", help="skip the thesis configuration")
     parser.add_argument("--workers", type=int, default=2, help="parallel processes")
+    parser.add_argument(
+        "--error-patterns", type=int, default=0, metavar="N",
+        help="also run each case (ours) with N other systematic range-error patterns",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
     from ..config import ConfigError, load_config
-    from ..evaluation.cases import CASES, run_all, thesis_config
-    from ..evaluation.report import box_plots, markdown_report, results_table, timing_summary
+    from ..evaluation.cases import CASES, error_pattern_variants, run_all, thesis_config
+    from ..evaluation.report import (
+        box_plots,
+        markdown_report,
+        pattern_table,
+        results_table,
+        timing_summary,
+    )
 
     try:
         configs = {"ours": load_config(args.config)}
@@ -45,16 +55,26 @@ def run(args: argparse.Namespace) -> int:
             print(f"lru evaluate: unknown case(s) {unknown}; known: {list(known)}", file=sys.stderr)
             return 2
         cases = tuple(known[w] for w in wanted)
+    if args.error_patterns < 0:
+        print("lru evaluate: --error-patterns must be >= 0", file=sys.stderr)
+        return 2
     results = run_all(configs, args.duration, args.seed, cases, workers=args.workers)
+    variants = run_all(
+        {"ours": configs["ours"]}, args.duration, args.seed,
+        error_pattern_variants(cases, args.error_patterns), workers=args.workers,
+    ) if args.error_patterns else []
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     print(results_table(results))
+    if variants:
+        print(pattern_table(variants))
     for name in configs:
         print(timing_summary(results, name))
     figures = box_plots(results, out)
     command = "lru evaluate " + " ".join(sys.argv[2:]) if len(sys.argv) > 2 else "lru evaluate"
     (out / "report.md").write_text(
-        markdown_report(results, figures, command, args.duration, args.seed), encoding="utf-8"
+        markdown_report(results, figures, command, args.duration, args.seed, variants),
+        encoding="utf-8",
     )
     print(f"report: {out / 'report.md'}; figures: {', '.join(str(p) for p in figures)}")
     return 0

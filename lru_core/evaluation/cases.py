@@ -8,7 +8,8 @@ merged in, simulated with a fixed seed and replayed causally through the pipelin
 from __future__ import annotations
 
 import tomllib
-from dataclasses import dataclass, field
+import zlib
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -19,6 +20,7 @@ from ..runner.replay import replay
 from ..sim import scenario_from_dict, simulate
 from ..sim import scenario_path
 from ..sources import InMemorySource
+from ..types import default_rig
 from .metrics import ErrorReport, error_report
 
 CONFIG_DIR = Path(__file__).resolve().parents[2] / "config"
@@ -45,12 +47,22 @@ class Case:
     "person" (fig. 6.12), "occlusion" or "generality" (a platform, sea, error pattern and
     rig nothing was tuned on)."""
     extra_obstructions: tuple[dict[str, Any], ...] = ()
+    error_pattern: int | None = None
+    """None: the scenario's own scanners. k: every scanner gets the k-th alternative fixed
+    systematic range-error pattern (its seed), for :func:`error_pattern_variants`."""
+    variant_of: str | None = None
+    """Name of the case this one varies."""
 
     def scenario_dict(self) -> tuple[dict[str, Any], Path]:
         path = scenario_path(self.scenario)
         data = tomllib.loads(path.read_text(encoding="utf-8"))
         data.setdefault("name", path.stem)
         data["obstructions"] = list(data.get("obstructions", [])) + list(self.extra_obstructions)
+        if self.error_pattern is not None:
+            scanners = data.setdefault("rig", {}).setdefault("scanners", {})
+            for name in set(default_rig().scanners) | set(scanners):
+                lms = scanners.setdefault(name, {}).setdefault("lms511", {})
+                lms["systematic_seed"] = zlib.crc32(name.encode()) + 7919 * (self.error_pattern + 1)
         return data, path
 
 
@@ -80,6 +92,16 @@ class CaseResult:
     laser_update_ms: np.ndarray = field(repr=False)
     real_time_factor: float
     rejected_updates: int
+
+
+def error_pattern_variants(cases: tuple[Case, ...], count: int) -> tuple[Case, ...]:
+    """Each case again with ``count`` other systematic range-error patterns per scanner (the
+    default pattern is one draw of many: a method should not pass on a lucky one)."""
+    return tuple(
+        replace(c, name=f"{c.name} #{k + 1}", error_pattern=k, variant_of=c.name)
+        for c in cases
+        for k in range(count)
+    )
 
 
 def thesis_config() -> LruConfig:

@@ -65,6 +65,30 @@ def results_table(results: list[CaseResult]) -> str:
     return "\n".join(rows)
 
 
+def pattern_table(results: list[CaseResult]) -> str:
+    """Markdown table over the error-pattern variants of each case: how many meet every
+    target, and the per-axis translation p95 (mean and worst over the patterns)."""
+    head = (
+        "| case | patterns met | x p95 cm mean / max | y p95 cm mean / max | "
+        "z p95 cm mean / max | yaw p95 ° mean |\n|---|---|---|---|---|---|"
+    )
+    rows = [head]
+    families = list(dict.fromkeys(r.case.variant_of for r in results if r.case.variant_of))
+    for family in families:
+        group = [r for r in results if r.case.variant_of == family]
+        p95 = {k: np.array([r.errors.axes[k].p95 for r in group]) for k in ("x", "y", "z", "yaw")}
+
+        def cm(k: str) -> str:
+            return f"{100 * p95[k].mean():.2f} / {100 * p95[k].max():.2f}"
+
+        met = sum(meets_targets(r) for r in group)
+        rows.append(
+            f"| {family} | {met} / {len(group)} | {cm('x')} | {cm('y')} | {cm('z')} | "
+            f"{p95['yaw'].mean():.3f} |"
+        )
+    return "\n".join(rows)
+
+
 def timing_summary(results: list[CaseResult], config_name: str) -> str:
     lu = np.concatenate([r.laser_update_ms for r in results if r.config_name == config_name])
     rtf = [r.real_time_factor for r in results if r.config_name == config_name]
@@ -108,9 +132,21 @@ def box_plots(results: list[CaseResult], out_dir: Path) -> list[Path]:
 
 
 def markdown_report(
-    results: list[CaseResult], figures: list[Path], command: str, duration_s: float, seed: int
+    results: list[CaseResult],
+    figures: list[Path],
+    command: str,
+    duration_s: float,
+    seed: int,
+    variants: list[CaseResult] | None = None,
 ) -> str:
     configs = sorted({r.config_name for r in results}, key=lambda c: c != "ours")
+    robustness = [
+        "Each case again with other fixed systematic range-error patterns of both scanners "
+        "(ours):",
+        "",
+        pattern_table(variants),
+        "",
+    ] if variants else []
     lines = [
         "# LRU evaluation",
         "",
@@ -120,6 +156,7 @@ def markdown_report(
         "",
         results_table(results),
         "",
+        *robustness,
         "Compute time per laser update (preprocess, landmarks, association, matching, filter "
         "update), this machine:",
         "",

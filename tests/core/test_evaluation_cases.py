@@ -1,0 +1,36 @@
+"""Evaluation cases: the error-pattern variants run the same sea with other sensor patterns."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from lru_core.evaluation.cases import CASES, error_pattern_variants
+from lru_core.sim import scenario_from_dict, simulate
+from lru_core.types import LaserScan
+
+
+def _simulate(case, duration=1.0):
+    data, path = case.scenario_dict()
+    return simulate(scenario_from_dict(data, case.name, path.parent), duration, seed=1)
+
+
+def test_variants_change_only_the_systematic_pattern_of_every_scanner():
+    base = next(c for c in CASES if c.name == "jacket JONSWAP")
+    variants = error_pattern_variants((base,), 2)
+    assert [v.name for v in variants] == ["jacket JONSWAP #1", "jacket JONSWAP #2"]
+    assert all(v.variant_of == base.name for v in variants)
+    seeds = []
+    for v in variants:
+        scanners = v.scenario_dict()[0]["rig"]["scanners"]
+        seeds.append({n: s["lms511"]["systematic_seed"] for n, s in scanners.items()})
+    assert set(seeds[0]) == {"horizontal", "vertical"}
+    assert len({*seeds[0].values(), *seeds[1].values()}) == 4  # per scanner, per variant
+    # The scenario's own settings stay (the vertical scanner's time offset).
+    assert variants[0].scenario_dict()[0]["rig"]["scanners"]["vertical"]["time_offset_s"] == 0.012
+
+    runs = [_simulate(c) for c in (base, *variants)]
+    np.testing.assert_array_equal(runs[0].truth.position, runs[1].truth.position)
+    first = [next(s for s in r.iter_samples() if isinstance(s, LaserScan)) for r in runs]
+    hit = (first[0].ranges > 0) & (first[1].ranges > 0)
+    diff_mm = 1e3 * np.abs(first[0].ranges[hit] - first[1].ranges[hit])
+    assert 2.0 < np.median(diff_mm) < 40.0  # a different pattern within the data-sheet bound
