@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -28,15 +29,25 @@ FIGURES = {
 }
 
 
-def meets_targets(r: CaseResult) -> bool:
+def missed_targets(r: CaseResult) -> list[str]:
+    """The issue-3 targets this result misses (empty: all met)."""
     a = r.errors.axes
-    return (
-        all(a[k].p95 <= TARGETS["translation_p95_m"] for k in ("x", "y", "z"))
-        and all(a[k].max <= TARGETS["translation_max_m"] for k in ("x", "y", "z"))
-        and a["roll"].p95 <= TARGETS["roll_p95_deg"]
-        and r.errors.max_jump_m <= TARGETS["jump_m"]
-        and r.errors.convergence_time_s <= TARGETS["convergence_s"]
-    )
+    missed = []
+    if any(a[k].p95 > TARGETS["translation_p95_m"] for k in ("x", "y", "z")):
+        missed.append("p95")
+    if any(a[k].max > TARGETS["translation_max_m"] for k in ("x", "y", "z")):
+        missed.append("max")
+    if a["roll"].p95 > TARGETS["roll_p95_deg"]:
+        missed.append("roll")
+    if r.errors.max_jump_m > TARGETS["jump_m"]:
+        missed.append("jump")
+    if r.errors.convergence_time_s > TARGETS["convergence_s"]:
+        missed.append("convergence")
+    return missed
+
+
+def meets_targets(r: CaseResult) -> bool:
+    return not missed_targets(r)
 
 
 def results_table(results: list[CaseResult]) -> str:
@@ -55,10 +66,11 @@ def results_table(results: list[CaseResult]) -> str:
 
         lu = r.laser_update_ms
         conv = r.errors.convergence_time_s
+        conv_s = "never" if conv == float("inf") else f"{conv:.2f}"
         rows.append(
             f"| {r.case.name} | {r.config_name} | {cm('x')} | {cm('y')} | {cm('z')} | "
             f"{a['roll'].p95:.3f} | {a['pitch'].p95:.3f} | {a['yaw'].p95:.3f} | "
-            f"{100 * r.errors.max_jump_m:.2f} | {'never' if conv == float('inf') else f'{conv:.2f}'} | "
+            f"{100 * r.errors.max_jump_m:.2f} | {conv_s} | "
             f"{np.median(lu):.2f} / {np.percentile(lu, 99):.2f} / {lu.max():.2f} | "
             f"{'met' if meets_targets(r) else 'missed'} |"
         )
@@ -70,7 +82,7 @@ def pattern_table(results: list[CaseResult]) -> str:
     target, and the per-axis translation p95 (mean and worst over the patterns)."""
     head = (
         "| case | patterns met | x p95 cm mean / max | y p95 cm mean / max | "
-        "z p95 cm mean / max | yaw p95 ° mean |\n|---|---|---|---|---|---|"
+        "z p95 cm mean / max | yaw p95 ° mean | missed |\n|---|---|---|---|---|---|---|"
     )
     rows = [head]
     families = list(dict.fromkeys(r.case.variant_of for r in results if r.case.variant_of))
@@ -82,9 +94,11 @@ def pattern_table(results: list[CaseResult]) -> str:
             return f"{100 * p95[k].mean():.2f} / {100 * p95[k].max():.2f}"
 
         met = sum(meets_targets(r) for r in group)
+        misses = Counter(m for r in group for m in missed_targets(r))
+        why = ", ".join(f"{m} ×{n}" for m, n in misses.items()) or "–"
         rows.append(
             f"| {family} | {met} / {len(group)} | {cm('x')} | {cm('y')} | {cm('z')} | "
-            f"{p95['yaw'].mean():.3f} |"
+            f"{p95['yaw'].mean():.3f} | {why} |"
         )
     return "\n".join(rows)
 

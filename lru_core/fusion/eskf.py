@@ -1,5 +1,5 @@
 """Default fusion filter: a 15-state error-state Kalman filter (ESKF) at the IMU rate, plus six
-map-anchor states per scanner.
+map-anchor and six laser-bias states per scanner.
 
 Nominal state (:class:`~.state.NominalState`): position p and velocity v of B's origin in L,
 attitude R_LB, gyro bias b_g and accelerometer bias b_a (both in B). The error state is the
@@ -45,6 +45,21 @@ output is the body pose (no anchor). The clone is made at ``t`` itself through t
 (a replay re-creates it from the replayed state, against the same recorded prior); after a
 re-localisation the anchors are kept with their own covariance (the maps did not change).
 ``fusion.map_anchors = false`` turns it off.
+
+Laser bias (``fusion.laser_bias``): the LMS511's systematic range error depends on where a
+landmark sits in range and beam angle, so a scan's pose is off by an amount that follows the
+vessel's motion relative to the target and stays while the view holds still. White noise would
+be averaged over many scans as if independent and pass to the output (a 0.1° yaw bias is 2 cm
+of sway at 10 m). So each slot also carries six bias states b and its measurements read
+``z = H (pose − a − b) + v``, with only the white part ``R − R_systematic`` as v. b is zero
+where the map was built; each time the scanner's view (its measurement's own z, angles times
+``rotation_length_m``) has moved ``motion_step_m`` it steps as a first-order Gauss–Markov
+process over that distance s, ``b ← φ b``, ``P_bb ← φ² P_bb + (1 − φ²)(1 − e^(−d/L)) Σ``
+(φ = e^(−s/L), d the view's distance from the map's, Σ the measurement's ``R_systematic`` in
+pose components). The IMU then carries the motion over the bias's correlation length L while
+the laser keeps the long-term pose; b is bounded by Σ, so nothing drifts. Until the pose is
+OK the whole R is used as white noise (de-skew and levelling with an unknown prior make an
+error only the full R covers).
 
 Time: a measurement stamped before the last IMU sample is applied at its own time: the filter
 keeps ``delay_buffer_s`` of history (state, P and the IMU inputs), restores the state before
@@ -877,9 +892,10 @@ class Eskf(FilterBookkeeping):
         if decay > 0.0:
             R = exp_so3(decay * self._offset_theta) @ R
         rpy = matrix_to_rpy(R)
-        J = self._J_pose
+        # The output pose depends on the core states only (position and attitude error).
+        J = self._J_pose[:, :STATE_SIZE]
         J[3:6, ATT] = rpy_from_global_error_jacobian(rpy)
-        cov = J @ self._P @ J.T
+        cov = J @ self._P[:STATE_SIZE, :STATE_SIZE] @ J.T
         return Pose(
             t=t, position=p, rpy=rpy, velocity=x.v.copy(), angular_rate=rate,
             covariance=0.5 * (cov + cov.T),

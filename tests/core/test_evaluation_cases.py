@@ -34,3 +34,12 @@ def test_variants_change_only_the_systematic_pattern_of_every_scanner():
     hit = (first[0].ranges > 0) & (first[1].ranges > 0)
     diff_mm = 1e3 * np.abs(first[0].ranges[hit] - first[1].ranges[hit])
     assert 2.0 < np.median(diff_mm) < 40.0  # a different pattern within the data-sheet bound
+
+
+def test_evaluate_rejects_a_negative_pattern_count_and_an_unknown_case(capsys):
+    from lru_core.cli import main
+
+    assert main(["evaluate", "--error-patterns", "-1", "--cases", "s4"]) == 2
+    assert "--error-patterns" in capsys.readouterr().err
+    assert main(["evaluate", "--cases", "no such case"]) == 2
+    assert "unknown case" in capsys.readouterr().err
