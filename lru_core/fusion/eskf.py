@@ -209,6 +209,7 @@ class Eskf(FilterBookkeeping):
         self._recover_until = -math.inf
         self._reference_pose: Pose | None = None
         self._anchor_slots: dict[str, int] = {}
+        self._source_accepted_t: dict[str, float] = {}
         lb = c.laser_bias
         self._bias_on = lb.enabled and c.map_anchors
         self._bias_motion_weight = np.array([1.0] * 3 + [lb.rotation_length_m] * 3)
@@ -284,6 +285,7 @@ class Eskf(FilterBookkeeping):
         self._offset_p[:] = 0.0
         self._offset_theta[:] = 0.0
         self._recover_until = -math.inf
+        self._source_accepted_t.clear()
         self._reference_pose = self._pose_at(self._t, extrapolate=0.0)
 
     def _reset_to_reference(self) -> None:
@@ -597,7 +599,14 @@ class Eskf(FilterBookkeeping):
             )
         self._rejections_in_a_row = 0
         self._tracker.accepted(m.t)
-        if coasting or lost:
+        # One scanner back after a gap (the other kept the filter OK): the axes only it
+        # measures (heave, pitch for the vertical one) coasted on the IMU meanwhile and snap
+        # back now, which the output must not show as a jump either.
+        source_returned = (
+            m.t - self._source_accepted_t.get(m.source, m.t) > self.cfg.degraded_after_s
+        )
+        self._source_accepted_t[m.source] = max(m.t, self._source_accepted_t.get(m.source, m.t))
+        if coasting or lost or source_returned:
             self._recover_until = now + self.cfg.output_smoothing_window_s
         if self.cfg.output_smoothing_time_constant_s > 0 and now <= self._recover_until:
             correction = float(np.abs(self._x.p - state_p_before).max())

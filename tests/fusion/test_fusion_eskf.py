@@ -450,3 +450,32 @@ def test_disturbed_on_chip_angles_are_gated_out() -> None:
     err = np.abs(np.rad2deg(run.rpy[:, 0] - truth[:, 3]))
     assert flt.stats.euler_rejected > 50
     assert err[run.t > 6.0].max() < 0.3
+
+
+def test_one_scanner_back_after_a_gap_does_not_jump_the_output() -> None:
+    # The vertical scanner (the only one measuring heave) is away for 1.5 s while the
+    # horizontal one keeps the filter OK; an accelerometer z bias appearing meanwhile makes
+    # heave drift. Its return snaps the state back; the output blends that in.
+    rng = np.random.default_rng(SEED)
+    traj = sine_trajectory()
+    duration = 9.0
+    t = np.arange(0.0, duration, 0.01)
+    errors = ImuErrorModel(accel_bias=(0.0, 0.0, 0.0), gyro_bias=(0.0, 0.0, 0.0))
+    imu = [
+        ImuSample(s.t, s.imu, s.accel + (np.array([0.0, 0.0, 0.06]) if s.t > 4.0 else 0.0),
+                  s.gyro)
+        for s in synth_imu(traj, t, rng, errors)
+    ]
+    meas = [m for m in horizontal_and_vertical(traj, duration, rng, t0=T_REF)
+            if not (m.source == "vertical" and 4.0 <= m.t < 5.5)]
+    steps = {}
+    for tau in (0.0, 0.5):
+        run = run_filter(Eskf(FusionConfig(output_smoothing_time_constant_s=tau)), imu, meas)
+        status = np.array([s.value for s in run.status])
+        assert np.all(status[(run.t > 4.0) & (run.t < 5.5)] == PoseStatus.OK.value)
+        err = run.position - truth_pose(traj, run.t, T_REF)[:, :3]
+        window = (run.t > 5.4) & (run.t < 7.5)
+        steps[tau] = np.abs(np.diff(err[window, 2])).max()
+        assert np.abs(err[run.t > 8.0, 2]).max() < 0.02  # and it converges back (σ 1 cm)
+    assert steps[0.0] > 0.03  # the heave snap the output would show
+    assert steps[0.5] < 0.006
