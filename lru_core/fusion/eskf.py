@@ -706,12 +706,12 @@ class Eskf(FilterBookkeeping):
         the covariance to update (a copy: a rejected measurement leaves the state as it was)
         and the step of the slot's view; None if the view has not moved far enough."""
         x = self._x
-        moved = self._view_distance(m, bias, x.bias_pose[slot])
+        moved = _view_offset(m, x.bias_pose[slot])
         s = float(np.linalg.norm(bias.row_weight * moved))
         if s < self.cfg.laser_bias.motion_step_m:
             return None
         length = self.cfg.laser_bias.correlation_length_m
-        d = float(np.linalg.norm(bias.row_weight * self._view_distance(m, bias, x.map_view[slot])))
+        d = float(np.linalg.norm(bias.row_weight * _view_offset(m, x.map_view[slot])))
         phi = math.exp(-s / length)
         P = self._P.copy()
         start = ANCHOR_START + SLOT_SIZE * slot + LASER_BIAS_OFFSET
@@ -720,17 +720,6 @@ class Eskf(FilterBookkeeping):
         P[:, block] *= phi
         P[block, block] += (1.0 - phi * phi) * (1.0 - math.exp(-d / length)) * bias.pose_cov
         return phi, P, bias.H_pinv @ moved
-
-    @staticmethod
-    def _view_distance(
-        m: PoseMeasurement, bias: _BiasTerms, view: NDArray[np.float64]
-    ) -> NDArray[np.float64]:
-        """``z − H view`` (k,), angle rows wrapped."""
-        moved = m.z - m.H @ view
-        if m.angular_rows:
-            rows = list(m.angular_rows)
-            moved[rows] = wrap_angle(moved[rows])
-        return moved
 
     def _inject(self, dx: NDArray[np.float64]) -> None:
         x = self._x
@@ -910,6 +899,16 @@ class Eskf(FilterBookkeeping):
             covariance=0.5 * (cov + cov.T),
             status=self._tracker.status(t, self._position_sigma()),
         )
+
+
+def _view_offset(m: PoseMeasurement, view: NDArray[np.float64]) -> NDArray[np.float64]:
+    """How far ``m``'s view is from the pose-component ``view`` along its rows: ``z − H view``
+    (k,), angle rows wrapped."""
+    offset = m.z - m.H @ view
+    if m.angular_rows:
+        rows = list(m.angular_rows)
+        offset[rows] = wrap_angle(offset[rows])
+    return offset
 
 
 def _rpy_matrix(roll: float, pitch: float) -> NDArray[np.float64]:
