@@ -294,8 +294,6 @@ def _landmark_gn(pts, lm_index, kinds, geom, tx, ty, phi, max_iter, loss, k, max
     a = np.zeros((3, 3))
     g = np.zeros(3)
     sja = np.zeros((nk, 3))
-    saa = np.zeros(nk)
-    sae = np.zeros(nk)
     sjf = np.zeros((nk, 3))
     sff = np.zeros(nk)
     sfe = np.zeros(nk)
@@ -318,8 +316,6 @@ def _landmark_gn(pts, lm_index, kinds, geom, tx, ty, phi, max_iter, loss, k, max
         a[:, :] = 0.0
         g[:] = 0.0
         sja[:, :] = 0.0
-        saa[:] = 0.0
-        sae[:] = 0.0
         sjf[:, :] = 0.0
         sff[:] = 0.0
         sfe[:] = 0.0
@@ -380,8 +376,6 @@ def _landmark_gn(pts, lm_index, kinds, geom, tx, ty, phi, max_iter, loss, k, max
                 sja[m, p] += w * j[p] * av
                 for q in range(p, 3):
                     a[p, q] += w * j[p] * j[q]
-            saa[m] += w * av * av
-            sae[m] += w * av * e
             ee += w * e * e
             e2 += e * e
             wsum += w

@@ -210,9 +210,7 @@ class Eskf(FilterBookkeeping):
         self._reference_pose: Pose | None = None
         self._anchor_slots: dict[str, int] = {}
         self._source_accepted_t: dict[str, float] = {}
-        lb = c.laser_bias
-        self._bias_on = lb.enabled and c.map_anchors
-        self._bias_motion_weight = np.array([1.0] * 3 + [lb.rotation_length_m] * 3)
+        self._bias_on = c.laser_bias.enabled and c.map_anchors
 
     # ------------------------------------------------------------------ properties
     @property

@@ -131,8 +131,9 @@ class NominalState:
     laser_bias: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 6)))
     """(m, 6) nominal laser bias per slot (same components as ``anchors``)."""
     bias_pose: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 6)))
-    """(m, 6) where each slot's scanner saw its landmarks from (its measurement ``H⁺ z``) when
-    its laser bias last stepped (the Gauss–Markov process runs over the motion since then)."""
+    """(m, 6) where each slot's scanner saw its landmarks from (its measurements' view, moved
+    by ``H⁺ (z − H view)`` at each step) when its laser bias last stepped (the Gauss–Markov
+    process runs over the motion since then)."""
     map_view: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 6)))
     """(m, 6) where each slot's scanner saw its landmarks from when its map was built (the
     bias is zero there and can grow only with the distance from it)."""
