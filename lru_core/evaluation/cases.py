@@ -8,7 +8,6 @@ merged in, simulated with a fixed seed and replayed causally through the pipelin
 from __future__ import annotations
 
 import tomllib
-import zlib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -19,6 +18,7 @@ from ..config import LruConfig, config_from_toml, load_config
 from ..runner.replay import replay
 from ..sim import scenario_from_dict, simulate
 from ..sim import scenario_path
+from ..sim.lms511 import default_systematic_seed
 from ..sources import InMemorySource
 from ..types import default_rig
 from .metrics import ErrorReport, error_report
@@ -62,7 +62,9 @@ class Case:
             scanners = data.setdefault("rig", {}).setdefault("scanners", {})
             for name in set(default_rig().scanners) | set(scanners):
                 lms = scanners.setdefault(name, {}).setdefault("lms511", {})
-                lms["systematic_seed"] = zlib.crc32(name.encode()) + 7919 * (self.error_pattern + 1)
+                lms["systematic_seed"] = (
+                    default_systematic_seed(name) + 7919 * (self.error_pattern + 1)
+                )
         return data, path
 
 

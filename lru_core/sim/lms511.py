@@ -60,7 +60,7 @@ class SystematicError:
     def create(cls, cfg: SimLms511Config, angles_rad: NDArray[np.float64], scanner: str):
         seed = cfg.systematic_seed
         if seed is None:
-            seed = zlib.crc32(scanner.encode("utf-8"))
+            seed = default_systematic_seed(scanner)
         rng = np.random.default_rng(seed)
         wavelength = rng.uniform(2.0, 12.0, _SYSTEMATIC_TERMS)
         period = np.deg2rad(rng.uniform(60.0, 360.0, _SYSTEMATIC_TERMS))
@@ -79,6 +79,11 @@ class SystematicError:
         phase = self.beam_phase[np.asarray(beam_index)]
         pattern = np.sum(self.weight * np.sin(r[..., None] * self.range_wavenumber + phase), -1)
         return bound_m(r) * self.scale * pattern
+
+
+def default_systematic_seed(scanner: str) -> int:
+    """The seed of a scanner's systematic-error pattern when its config sets none."""
+    return zlib.crc32(scanner.encode("utf-8"))
 
 
 def bound_m(ranges_m: NDArray) -> NDArray[np.float64]:
