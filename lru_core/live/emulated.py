@@ -88,6 +88,23 @@ def client_config(
     return SickScannerConfig.model_validate(data)
 
 
+def client_configs_for(
+    specs: dict[str, ScannerSpec],
+    ports: dict[str, int],
+    host: str,
+    dialect: str,
+    base: dict[str, SickScannerConfig] | None = None,
+    **overrides: Any,
+) -> dict[str, SickScannerConfig]:
+    """:func:`client_config` for every scanner, each pointing at its emulator's port."""
+    base = base or {}
+    return {
+        name: client_config(spec, ports[name], base=base.get(name), host=host, dialect=dialect,
+                            **overrides)
+        for name, spec in specs.items()
+    }
+
+
 class EmulatorError(RuntimeError):
     """The emulated sensors could not start or failed."""
 
@@ -367,12 +384,9 @@ class EmulatedSensors:
         self, base: dict[str, SickScannerConfig] | None = None, **overrides: Any
     ) -> dict[str, SickScannerConfig]:
         """A client configuration per scanner that points at its emulator."""
-        base = base or {}
-        return {
-            name: client_config(spec, self._ports[name], base=base.get(name), host=self.host,
-                                dialect=self.dialect, **overrides)
-            for name, spec in self.specs.items()
-        }
+        return client_configs_for(
+            self.specs, self.scanner_ports, self.host, self.dialect, base, **overrides
+        )
 
     def emulator(self, name: str) -> Any:
         with self._lock:
@@ -528,12 +542,10 @@ class EmulatedSensorsProcess:
     def client_configs(
         self, base: dict[str, SickScannerConfig] | None = None, **overrides: Any
     ) -> dict[str, SickScannerConfig]:
-        base = base or {}
-        return {
-            name: client_config(spec, self._ports[name], base=base.get(name), host=self.host,
-                                dialect=self.dialect, **overrides)
-            for name, spec in self.specs.items()
-        }
+        """A client configuration per scanner that points at its emulator."""
+        return client_configs_for(
+            self.specs, self.scanner_ports, self.host, self.dialect, base, **overrides
+        )
 
     def _command(self, *msg: Any) -> None:
         self._conn.send(msg)
