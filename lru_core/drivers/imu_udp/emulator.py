@@ -15,16 +15,15 @@ testing the receiver, drawn from a seeded RNG:
 
 from __future__ import annotations
 
-import socket
 import threading
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
-from types import TracebackType
 
 import numpy as np
 
 from ...types import ImuSample
+from ._udp_thread import UdpThread
 from .protocol import encode_lrimu
 
 
@@ -54,8 +53,10 @@ class EmulatorCounts:
     send_errors: int = 0
 
 
-class ImuUdpEmulator:
+class ImuUdpEmulator(UdpThread):
     """Sends ``samples`` to ``host:port`` as ``$LRIMU`` datagrams at their sample times."""
+
+    _thread_name = "imu-udp-emu"
 
     def __init__(
         self,
@@ -71,6 +72,7 @@ class ImuUdpEmulator:
     ) -> None:
         if speed <= 0:
             raise ValueError("speed must be > 0")
+        super().__init__()
         self._samples = samples
         self.target = (host, port)
         self.faults = faults or ImuUdpFaults()
@@ -79,39 +81,12 @@ class ImuUdpEmulator:
         self._rng = np.random.default_rng(seed)
         self._clock = clock
         self.counts = EmulatorCounts()
-        self._stop = threading.Event()
         self.finished = threading.Event()
         """Set when every sample was sent (or on stop)."""
-        self._thread: threading.Thread | None = None
-        self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-
-    def start(self) -> "ImuUdpEmulator":
-        if self._thread is None:
-            self._thread = threading.Thread(target=self._run, name="imu-udp-emu", daemon=True)
-            self._thread.start()
-        return self
-
-    def stop(self) -> None:
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join(timeout=2.0)
-            self._thread = None
-        self._sock.close()
 
     def wait(self, timeout: float | None = None) -> bool:
         """Block until all samples were sent; False on timeout."""
         return self.finished.wait(timeout)
-
-    def __enter__(self) -> "ImuUdpEmulator":
-        return self.start()
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.stop()
 
     def _send(self, data: bytes) -> None:
         try:

@@ -15,15 +15,15 @@ import socket
 import threading
 import time
 from collections.abc import Callable
-from types import TracebackType
 
 from ...types import ImuSample
+from ._udp_thread import UdpThread
 from .decoder import ImuUdpStats, LrImuStreamDecoder
 
 _RECV_BUFFER = 2048
 
 
-class ImuUdpReceiver:
+class ImuUdpReceiver(UdpThread):
     """Listens on ``host:port`` and turns ``$LRIMU`` datagrams into :class:`ImuSample`.
 
     Samples go to ``on_sample`` (called on the receiver thread) if given, else into a
@@ -31,6 +31,8 @@ class ImuUdpReceiver:
     counted in :attr:`queue_overflows`). ``on_datagram(arrival, bytes)`` sees every raw
     datagram first, for recording.
     """
+
+    _thread_name = "imu-udp-rx"
 
     def __init__(
         self,
@@ -50,11 +52,9 @@ class ImuUdpReceiver:
         self._clock = clock
         self._queue: queue.Queue[ImuSample] = queue.Queue(maxsize=queue_size)
         self._lock = threading.Lock()
-        self._stop = threading.Event()
-        self._thread: threading.Thread | None = None
         self.queue_overflows = 0
         self.callback_errors = 0
-        self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        super().__init__()
         self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         try:
             self._sock.bind((host, port))
@@ -68,30 +68,6 @@ class ImuUdpReceiver:
         """The bound (host, port); the actual port when 0 was asked for."""
         host, port = self._sock.getsockname()[:2]
         return str(host), int(port)
-
-    def start(self) -> "ImuUdpReceiver":
-        if self._thread is None:
-            self._thread = threading.Thread(target=self._run, name="imu-udp-rx", daemon=True)
-            self._thread.start()
-        return self
-
-    def stop(self) -> None:
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join(timeout=2.0)
-            self._thread = None
-        self._sock.close()
-
-    def __enter__(self) -> "ImuUdpReceiver":
-        return self.start()
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.stop()
 
     def stats(self) -> ImuUdpStats:
         with self._lock:
