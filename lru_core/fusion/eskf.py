@@ -114,6 +114,8 @@ from .state import (
     VEL,
     ErrorIdx,
     NominalState,
+    anchor_block,
+    laser_bias_block,
 )
 
 _G_L = np.array([0.0, 0.0, -GRAVITY_M_S2])
@@ -506,13 +508,12 @@ class Eskf(FilterBookkeeping):
         J[0:3, POS] = np.eye(3)
         J[3:6, ATT] = rpy_from_global_error_jacobian(rpy)
         P = self._P
-        start = ANCHOR_START + SLOT_SIZE * slot
-        bias = slice(start + LASER_BIAS_OFFSET, start + SLOT_SIZE)
+        bias = laser_bias_block(slot)
         # The map is this scan: its bias relative to the map is zero, exactly.
         P[bias, :] = 0.0
         P[:, bias] = 0.0
         PJt = P @ J.T
-        block = slice(start, start + ANCHOR_SIZE)
+        block = anchor_block(slot)
         P[block, :] = PJt.T
         P[:, block] = PJt
         P[block, block] = J @ PJt
@@ -658,10 +659,9 @@ class Eskf(FilterBookkeeping):
             # z = H (pose − a − b), ∂z/∂δa = ∂z/∂δb = −H.
             pose = pose - x.anchors[slot] - x.laser_bias[slot]
             J = J.copy()
-            start = ANCHOR_START + SLOT_SIZE * slot
-            J[:, start:start + ANCHOR_SIZE] = -np.eye(ANCHOR_SIZE)
+            J[:, anchor_block(slot)] = -np.eye(ANCHOR_SIZE)
             if bias is not None:
-                J[:, start + LASER_BIAS_OFFSET:start + SLOT_SIZE] = -np.eye(ANCHOR_SIZE)
+                J[:, laser_bias_block(slot)] = -np.eye(ANCHOR_SIZE)
                 step = self._decorrelated_bias(slot, m, bias)
                 if step is not None:
                     P = step[1]
@@ -712,8 +712,7 @@ class Eskf(FilterBookkeeping):
         d = float(np.linalg.norm(bias.row_weight * _view_offset(m, x.map_view[slot])))
         phi = math.exp(-s / length)
         P = self._P.copy()
-        start = ANCHOR_START + SLOT_SIZE * slot + LASER_BIAS_OFFSET
-        block = slice(start, start + ANCHOR_SIZE)
+        block = laser_bias_block(slot)
         P[block, :] *= phi
         P[:, block] *= phi
         P[block, block] += (1.0 - phi * phi) * (1.0 - math.exp(-d / length)) * bias.pose_cov

@@ -84,6 +84,18 @@ LASER_BIAS_OFFSET = ANCHOR_SIZE
 SLOT_SIZE = 2 * ANCHOR_SIZE
 """Error components per scanner slot: the map anchor, then the laser bias."""
 
+
+def anchor_block(slot: int) -> slice:
+    """Error components of scanner slot ``slot``'s map anchor."""
+    start = ANCHOR_START + SLOT_SIZE * slot
+    return slice(start, start + ANCHOR_SIZE)
+
+
+def laser_bias_block(slot: int) -> slice:
+    """Error components of scanner slot ``slot``'s laser bias."""
+    start = ANCHOR_START + SLOT_SIZE * slot + LASER_BIAS_OFFSET
+    return slice(start, start + ANCHOR_SIZE)
+
 POS = slice(ErrorIdx.PX, ErrorIdx.PZ + 1)
 VEL = slice(ErrorIdx.VX, ErrorIdx.VZ + 1)
 ATT = slice(ErrorIdx.THX, ErrorIdx.THZ + 1)

@@ -7,7 +7,7 @@ import numpy as np
 
 from lru_core.config.fusion import FusionConfig, LaserBiasConfig
 from lru_core.fusion import Eskf
-from lru_core.fusion.state import ANCHOR_START, LASER_BIAS_OFFSET, SLOT_SIZE
+from lru_core.fusion.state import laser_bias_block
 from lru_core.fusion.synthetic import ImuErrorModel, sine_trajectory, synth_imu, truth_pose
 from lru_core.types import PoseAxis, PoseMeasurement
 
@@ -84,8 +84,7 @@ def _bias_variances(flt: Eskf) -> np.ndarray:
     P = flt.P
     out = []
     for slot in flt.anchor_slots.values():
-        start = ANCHOR_START + SLOT_SIZE * slot + LASER_BIAS_OFFSET
-        out.append(np.diag(P)[start:start + 6])
+        out.append(np.diag(P)[laser_bias_block(slot)])
     return np.array(out)
 
 
