@@ -25,9 +25,9 @@ MAX_STEP_M = 0.05
 """Largest allowed position change between consecutive outputs (the "no jump" rule), m."""
 
 
-def _config():
+def _config(**scanner_overrides):
     fast = {"reconnect_backoff_min_s": 0.05, "reconnect_backoff_max_s": 0.2,
-            "connect_timeout_s": 0.5, "contamination_poll_s": 0.0}
+            "connect_timeout_s": 0.5, "contamination_poll_s": 0.0, **scanner_overrides}
     return config_from_dict({"drivers": {"sick": {"scanners": {n: fast for n in SCANNERS}}}})
 
 
@@ -56,7 +56,8 @@ def _wait_ok(trace: Trace, seconds: float, timeout: float = 15.0) -> bool:
     return False
 
 
-def _run(duration: float, actions, imu_faults: ImuUdpFaults | None = None) -> Trace:
+def _run(duration: float, actions, imu_faults: ImuUdpFaults | None = None,
+         config=None) -> Trace:
     trace = Trace()
 
     def on_ready(runner, emulators) -> None:
@@ -76,7 +77,7 @@ def _run(duration: float, actions, imu_faults: ImuUdpFaults | None = None) -> Tr
         threading.Thread(target=act, daemon=True).start()
 
     trace.report = run_live(
-        _config(), simulate="default", duration_s=duration, in_process=True, seed=3,
+        config or _config(), simulate="default", duration_s=duration, in_process=True, seed=3,
         on_ready=on_ready, status_stream=None, install_signal_handlers=False,
         imu_faults=imu_faults,
     )
@@ -195,7 +196,10 @@ def test_garbage_and_truncated_bytes_are_skipped_and_counted() -> None:
         time.sleep(1.5)
         runner.stop()
 
-    trace = _run(30.0, actions)
+    # The default watchdog (10 scan periods, 0.4 s) trips when a loaded CI machine starves this
+    # process of CPU for half a second, which says nothing about framing. A splitter that hung
+    # on the garbage still fails below: scan updates must continue right after it.
+    trace = _run(30.0, actions, config=_config(watchdog_periods=50.0))
     assert "inject" in trace.marks, "the fault was never injected"
     assert trace.report.step_errors == 0
     for name in SCANNERS:
