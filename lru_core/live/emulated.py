@@ -368,7 +368,8 @@ class EmulatedSensors:
 
         ref: list[Any] = [None]
         emulator = SickEmulator(self._scan_source(name, ref), host=self.host, port=port,
-                                clock=self._clock)
+                                clock=self._clock,
+                                first_beam_on_clock=lambda scan: self.wall_of(scan.t))
         ref[0] = emulator
         emulator.start()
         with self._lock:

@@ -285,3 +285,33 @@ def test_callback_only_mode_and_receive_time():
     assert health.scans_dropped == 0
     for scan, receive_t in seen:
         assert receive_t is not None and scan.t < receive_t  # first beam precedes arrival
+
+
+def test_a_clock_tied_source_that_skips_a_scan_keeps_its_device_times():
+    # A source tied to the clock (the live simulator feed) that falls behind hands over the
+    # scan that is due now, skipping one. A real scanner's counters belong to the scan it
+    # sent, so the client's first-beam times must still be the scans' own.
+    period, template = 0.01, make_scans(1)[0]
+    sequence = [k for k in range(40) if k != 5]
+    base: list[float] = []
+
+    def clock_tied_source(index):
+        if index >= len(sequence):
+            return None
+        k = sequence[index]
+        if not base:
+            base.append(time.monotonic() + 0.005)
+        scan = LaserScan(k * period, "sim", template.start_angle_rad, template.step_rad, 100.0,
+                         np.full(1141, 1.0 + k, dtype=np.float32))
+        send_at = base[0] + scan.t + scan.duration + 0.019
+        time.sleep(max(0.0, send_at - time.monotonic()))
+        return scan
+
+    emu = SickEmulator(clock_tied_source, loop=False,
+                       first_beam_on_clock=lambda scan: base[0] + scan.t)
+    with emu, connect(emu) as client:
+        got = take(client, 30)
+    k = np.round(np.array([s.ranges[0] for s in got]) - 1.0).astype(int)
+    error = np.array([s.t for s in got]) - (base[0] + k * period)
+    # Stamped by the send schedule instead, every scan after the skip is a period early.
+    assert 5 not in k and np.abs(error[3:]).max() < 0.003

@@ -85,12 +85,20 @@ class SickEmulator:
         segment_size: int | None = None,
         scanner: str | None = None,
         clock: Callable[[], float] = time.monotonic,
+        first_beam_on_clock: Callable[[LaserScan], float] | None = None,
     ) -> None:
         """``scan_rate_hz`` overrides the rate (default: set by ``mLMPsetscancfg``, else the
         scans' own); ``loop`` restarts a finite iterable (a list or recording) at its end;
         ``scanner`` keeps only that scanner's scans of a mixed source (IMU samples and other
-        sample types are always skipped)."""
+        sample types are always skipped).
+
+        ``first_beam_on_clock`` gives a scan's first-beam instant on ``clock``, for a source
+        tied to that clock (the simulated live feed). The device counters then follow the
+        scan itself, as a real scanner's do, so a send that comes late (a starved thread)
+        reaches the client as delay. Without it they follow the emulator's send schedule, as
+        fits a recording looped at the scan rate."""
         self._source = scans
+        self.first_beam_on_clock = first_beam_on_clock
         self.scanner = scanner
         self._iter: Iterator[LaserScan] | None = None
         self.host = host
@@ -325,8 +333,12 @@ class SickEmulator:
             return None
         rate = self._scan_rate(scan)
         duration_us = int(scan.duration * 1e6 * scan.scan_rate_hz / rate)
-        tx_us = self._device_us(scheduled_t)
-        start_us = tx_us - duration_us - self.processing_delay_us
+        if self.first_beam_on_clock is not None:
+            start_us = self._device_us(self.first_beam_on_clock(scan))
+            tx_us = (start_us + duration_us + self.processing_delay_us) % (1 << 32)
+        else:
+            tx_us = self._device_us(scheduled_t)
+            start_us = tx_us - duration_us - self.processing_delay_us
         status = (1, 0) if self._first_scan_pending else self.device_status
         self._first_scan_pending = False
         if abs(scan.scan_rate_hz - rate) > 1e-9:
