@@ -96,9 +96,18 @@ class LruPipeline:
                 return PipelineOutput(pose=None, emit=False)
             self.filter.initialise(sample.t, self._init_samples)
             self._init_samples = []
+            updates = self._apply_pending(sample.t)
         else:
+            early: tuple[UpdateReport, ...] = ()
+            if (
+                self.filter.applies_updates_at_their_time
+                and sample.t - self.filter.t <= self.config.fusion.max_extrapolation_s
+            ):
+                # Due within this (normal-length) step: the filter integrates up to each on
+                # the way, which spares it a history rewind after the step.
+                early = self._apply_pending(sample.t)
             self.filter.predict_to(sample)
-        updates = self._apply_pending(sample.t)
+            updates = early + self._apply_pending(sample.t)
         self._last_pose = self.filter.pose(sample.t)
         return PipelineOutput(
             pose=self._last_pose,
@@ -140,8 +149,11 @@ class LruPipeline:
             # the next IMU sample arrive "in the past"). The thesis's loop, too, updated its
             # filter inside the 100 Hz IMU loop.
             self._pending.append((result.measurement.t, scan.scanner, result.measurement))
+        applied = len(self._pending)
         updates = self._apply_pending(self.filter.t)
-        self._last_pose = self.filter.pose()
+        if first_scan or len(self._pending) != applied:
+            # Otherwise the state is the one the last IMU step's pose came from.
+            self._last_pose = self.filter.pose()
         # A fresh snapshot per scan, so outputs already handed out keep what they showed.
         self._latest_scans = MappingProxyType({**self._latest_scans, scan.scanner: result})
         return PipelineOutput(

@@ -163,6 +163,8 @@ class _BiasTerms:
 class Eskf(FilterBookkeeping):
     """Error-state Kalman filter; implements :class:`~.interface.MotionFilter`."""
 
+    applies_updates_at_their_time = True
+
     def __init__(self, cfg: FusionConfig | None = None, imu_mount: Mount | None = None) -> None:
         self.cfg = cfg or FusionConfig()
         c = self.cfg

@@ -96,6 +96,10 @@ class MotionFilter(Protocol):
     """The interface the orchestrator uses; :class:`~.eskf.Eskf` and
     :class:`~.wiener_kf.ThesisWienerKf` implement it."""
 
+    applies_updates_at_their_time: bool
+    """True if an update is applied at the measurement's own time (the filter integrates up
+    to it, or rewinds its history); False if at the state time, as the thesis's filter did."""
+
     def initialise(
         self,
         t: float,

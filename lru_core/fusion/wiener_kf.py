@@ -77,6 +77,8 @@ class _Biquad:
 class ThesisWienerKf(FilterBookkeeping):
     """The thesis filter; implements :class:`~.interface.MotionFilter`."""
 
+    applies_updates_at_their_time = False
+
     def __init__(self, cfg: FusionConfig | None = None, imu_mount: Mount | None = None) -> None:
         self.cfg = cfg or FusionConfig()
         tc = self.cfg.thesis
