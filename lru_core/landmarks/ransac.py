@@ -364,9 +364,10 @@ def _ransac_arcs(  # noqa: PLR0913
         m = cand.shape[0]
         if m < max(min_inl, 3):
             break
+        # A run that failed the refit stays failed for the next arc: taking an accepted arc's
+        # inliers away cannot make it pass (it only shortens runs that touched that arc).
         for i in range(n):
             usable[i] = avail[i]
-            failed[i] = 0
         best = 0
         bcx = bcy = br = brms = bchord = 0.0
         bcov = np.zeros((3, 3))
