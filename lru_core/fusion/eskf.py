@@ -192,6 +192,9 @@ class Eskf(FilterBookkeeping):
         self._x = NominalState.zero()
         self._P = np.eye(STATE_SIZE)
         self._t = math.nan
+        self._imu_t = math.nan
+        """Time of the last IMU sample integrated (the state may have moved on to a
+        measurement's time since), s."""
         self._f_last = np.array([0.0, 0.0, GRAVITY_M_S2])
         self._w_last = np.zeros(3)
         self._initialised = False
@@ -268,7 +271,7 @@ class Eskf(FilterBookkeeping):
         self._P = P
         self._anchor_slots.clear()
         self._sync_size()
-        self._t = float(t)
+        self._t = self._imu_t = float(t)
         self._f_last, self._w_last = body[-1]
         self._initialised = True
         self._history.clear()
@@ -329,14 +332,15 @@ class Eskf(FilterBookkeeping):
         if dt > self.cfg.max_imu_gap_s:
             self._stats.imu_gaps += 1
             self._coast_gap(dt)
-            self._t = float(imu.t)
+            self._t = self._imu_t = float(imu.t)
             self._f_last, self._w_last = f, w
             self._push_event(f, w, gap=True)
             return
         f_mid = 0.5 * (f + self._f_last)
         w_mid = 0.5 * (w + self._w_last)
         self._propagate(dt, f_mid, w_mid)
-        self._t = float(imu.t)
+        sample_interval = float(imu.t) - self._imu_t
+        self._t = self._imu_t = float(imu.t)
         self._f_last, self._w_last = f, w
         self._stats.imu_samples += 1
         tilt_f = tilt_w = None
@@ -348,7 +352,7 @@ class Eskf(FilterBookkeeping):
                     tilt_f, tilt_w = f, w
         euler = None
         if imu.euler is not None and self.cfg.euler_update.enabled:
-            euler = self._euler_step(imu.euler, dt)
+            euler = self._euler_step(imu.euler, sample_interval)
         self._push_event(f_mid, w_mid, tilt_f=tilt_f, tilt_w=tilt_w, euler=euler)
 
     def _propagate(self, dt: float, f: NDArray[np.float64], w: NDArray[np.float64]) -> None:
@@ -560,6 +564,13 @@ class Eskf(FilterBookkeeping):
         ):
             return self._reject(m, "stale")
 
+        if m.t > self._t:
+            # Integrate up to the measurement first (with the held sample, as a late one is
+            # rewound to), so that the correction below compares the state at one instant
+            # rather than including the motion in between.
+            self._propagate(m.t - self._t, self._f_last, self._w_last)
+            self._t = m.t
+            self._push_event(self._f_last, self._w_last)
         now = self._t
         coasting = self._tracker.coasting(now)
         # Re-localise once per coast: after LOST, or when the coasted state drifted past its

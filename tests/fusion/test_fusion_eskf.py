@@ -479,3 +479,33 @@ def test_one_scanner_back_after_a_gap_does_not_jump_the_output() -> None:
         assert np.abs(err[run.t > 8.0, 2]).max() < 0.02  # and it converges back (σ 1 cm)
     assert steps[0.0] > 0.03  # the heave snap the output would show
     assert steps[0.5] < 0.006
+
+
+def test_on_time_and_late_delivery_agree_with_euler_angles_and_output_smoothing() -> None:
+    # On time, a measurement falls inside the next IMU step and the filter integrates up to
+    # it first; late, it is applied by a history rewind. With on-chip Euler angles (their lag
+    # filter steps by the IMU interval, not by the piece up to a measurement) and a scanner
+    # gap that opens the output smoothing (whose correction must not take in the motion up
+    # to the measurement), both must end in the same output and track roll alike.
+    traj = sine_trajectory(
+        amplitude_m=(0.2, 0.5, 1.0), frequency_hz=(0.13, 0.15, 0.17),
+        roll_amplitude_rad=np.deg2rad(10.0), roll_frequency_hz=0.1,
+    )
+    duration = 9.0
+    errors = ImuErrorModel(euler_lag_s=0.08, euler_sigma=np.deg2rad(0.05))
+    finals, roll_p95 = [], []
+    for latency in (0.0, 0.031):
+        rng = np.random.default_rng(SEED)
+        imu = synth_imu(traj, np.arange(0.0, duration, 0.01), rng, errors, with_euler=True)
+        meas = [m for m in horizontal_and_vertical(traj, duration, rng, t0=0.053)
+                if not (m.source == "vertical" and 4.0 <= m.t < 5.5)]
+        flt = Eskf(FusionConfig())
+        run = run_filter(flt, imu, meas, latency_s=latency)
+        truth = truth_pose(traj, run.t, T_REF)
+        roll_err = np.abs(np.rad2deg(run.rpy[:, 0] - truth[:, 3]))[run.t > 3.0]
+        roll_p95.append(np.percentile(roll_err, 95))
+        finals.append(flt.pose())
+    on_time, late = finals
+    assert np.abs(late.position - on_time.position).max() < 5e-4
+    assert np.abs(np.rad2deg(late.rpy - on_time.rpy)).max() < 0.01
+    assert abs(roll_p95[1] - roll_p95[0]) < 0.002, roll_p95
