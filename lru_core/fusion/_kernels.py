@@ -154,9 +154,50 @@ def kalman_update(P, H, R, y):  # pragma: no cover - compiled
     d2 = float(y @ (S_inv @ y))
     K = PHt @ S_inv
     dx = K @ y
-    IKH = np.eye(n) - K @ H
-    P_new = IKH @ P @ IKH.T + K @ R @ K.T
+    # Joseph form (I − KH) P (I − KH)ᵀ + K R Kᵀ, expanded so that no n×n product is formed:
+    # P − K (PHᵀ)ᵀ − (PHᵀ) Kᵀ + K S Kᵀ, with k ≤ 6 rows against n ≈ 40 states.
+    KPHt = K @ PHt.T
+    P_new = P - KPHt - KPHt.T + K @ S @ K.T
     return dx, 0.5 * (P_new + P_new.T), S, d2, True
+
+
+@njit(cache=True)
+def pose_covariance(P, E):  # pragma: no cover - compiled
+    """(6, 6) covariance of (position, roll/pitch/yaw) from the error covariance ``P``:
+    ``J P Jᵀ`` with ``J`` the identity on δp and ``E = ∂rpy/∂δθ`` on δθ, symmetrised."""
+    out = np.empty((6, 6))
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = P[i, j]
+            cross = 0.0
+            att = 0.0
+            for a in range(3):
+                cross += P[i, 6 + a] * E[j, a]
+                for b in range(3):
+                    att += E[i, a] * P[6 + a, 6 + b] * E[j, b]
+            out[i, 3 + j] = cross
+            out[3 + i, 3 + j] = att
+    for i in range(3):
+        for j in range(3):
+            out[3 + j, i] = out[i, 3 + j]
+    return 0.5 * (out + out.T)
+
+
+@njit(cache=True)
+def rotate_attitude_error(P, dtheta):  # pragma: no cover - compiled
+    """After injecting an attitude correction ``δθ``: ``P ← G P Gᵀ`` in place, with ``G`` the
+    identity except ``G[θ, θ] = I + ½[δθ]×`` (only the attitude rows and columns change)."""
+    G = np.eye(3)
+    G[0, 1] = -0.5 * dtheta[2]
+    G[0, 2] = 0.5 * dtheta[1]
+    G[1, 0] = 0.5 * dtheta[2]
+    G[1, 2] = -0.5 * dtheta[0]
+    G[2, 0] = -0.5 * dtheta[1]
+    G[2, 1] = 0.5 * dtheta[0]
+    rows = G @ P[6:9, :]
+    P[6:9, :] = rows
+    cols = P[:, 6:9] @ G.T
+    P[:, 6:9] = cols
 
 
 @njit(cache=True)
@@ -183,3 +224,5 @@ def warm_up_kernels() -> None:
     """Compile (or load from numba's cache) the kernels a synthetic warm-up run may not reach,
     so that their first real call does not stall a runner."""
     split_systematic(np.eye(3, 6), np.eye(3), 0.5 * np.eye(3))
+    pose_covariance(np.eye(15), np.eye(3))
+    rotate_attitude_error(np.eye(15), np.zeros(3))

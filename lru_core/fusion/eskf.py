@@ -88,7 +88,7 @@ from numpy.typing import NDArray
 from ..config.fusion import FusionConfig
 from ..frames import GRAVITY_M_S2, matrix_to_rpy, rot_z, skew, wrap_angle
 from ..types import ImuSample, Mount, Pose, PoseMeasurement, PoseStatus
-from ._kernels import kalman_update, split_systematic
+from ._kernels import kalman_update, pose_covariance, rotate_attitude_error, split_systematic
 from ._kernels import propagate as _propagate_kernel
 from ._so3 import exp_so3, log_so3, orthonormalise, rpy_from_global_error_jacobian
 from .kalman import chi2_threshold
@@ -743,11 +743,7 @@ class Eskf(FilterBookkeeping):
             slots = dx[ANCHOR_START:].reshape(-1, SLOT_SIZE)
             x.anchors += slots[:, :ANCHOR_SIZE]
             x.laser_bias += slots[:, LASER_BIAS_OFFSET:]
-        # P ← G P Gᵀ with G = I except G[ATT, ATT] = I + ½[δθ]×: only those rows and columns.
-        G_att = np.eye(3) + 0.5 * skew(dtheta)
-        P = self._P
-        P[ATT, :] = G_att @ P[ATT, :]
-        P[:, ATT] = P[:, ATT] @ G_att.T
+        rotate_attitude_error(self._P, np.ascontiguousarray(dtheta))
 
     def _relocalise(self) -> None:
         """After LOST (or a coast that drifted past the gate): forget the position, velocity and
@@ -901,12 +897,10 @@ class Eskf(FilterBookkeeping):
             R = exp_so3(decay * self._offset_theta) @ R
         rpy = matrix_to_rpy(R)
         # The output pose depends on the core states only (position and attitude error).
-        J = self._J_pose[:, :STATE_SIZE]
-        J[3:6, ATT] = rpy_from_global_error_jacobian(rpy)
-        cov = J @ self._P[:STATE_SIZE, :STATE_SIZE] @ J.T
+        cov = pose_covariance(self._P, rpy_from_global_error_jacobian(rpy))
         return Pose(
             t=t, position=p, rpy=rpy, velocity=x.v.copy(), angular_rate=rate,
-            covariance=0.5 * (cov + cov.T),
+            covariance=cov,
             status=self._tracker.status(t, self._position_sigma()),
         )
 
