@@ -194,9 +194,16 @@ def rotate_attitude_error(P, dtheta):  # pragma: no cover - compiled
     G[1, 2] = -0.5 * dtheta[0]
     G[2, 0] = -0.5 * dtheta[1]
     G[2, 1] = 0.5 * dtheta[0]
-    rows = G @ P[6:9, :]
+    n = P.shape[0]
+    rows = np.empty((3, n))
+    for i in range(3):
+        for j in range(n):
+            rows[i, j] = G[i, 0] * P[6, j] + G[i, 1] * P[7, j] + G[i, 2] * P[8, j]
     P[6:9, :] = rows
-    cols = P[:, 6:9] @ G.T
+    cols = np.empty((n, 3))
+    for i in range(n):
+        for j in range(3):
+            cols[i, j] = P[i, 6] * G[j, 0] + P[i, 7] * G[j, 1] + P[i, 8] * G[j, 2]
     P[:, 6:9] = cols
 
 
