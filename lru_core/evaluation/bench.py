@@ -13,9 +13,10 @@ import numpy as np
 
 from ..config import PipelineConfig
 from ..icp import align
-from ..pipeline import LruPipeline
+from ..pipeline import PipelineOutput
+from ..runner.replay import replay
 from ..sources import SampleSource
-from ..types import LaserScan
+from ..types import LaserScan, SensorSample
 from .peer_icp import plain_icp
 
 STAGES = ("preprocess", "landmarks", "association", "matching", "total")
@@ -36,44 +37,38 @@ class BenchResult:
 def bench(
     source: SampleSource, config: PipelineConfig, warmup_scans: int = 20, peer_every: int = 5
 ) -> BenchResult:
-    pipeline = LruPipeline(config, source.rig)
+    """Replay ``source`` (:func:`~lru_core.runner.replay.replay` times each step) and collect
+    the stage timings of every matched scan after the first ``warmup_scans``; every
+    ``peer_every``-th of them also runs both ICPs on its point sets (outside the timed step)."""
     result = BenchResult()
     references: dict[str, np.ndarray] = {}
+    timed_scans: list[int] = []
     scans_seen = 0
-    counted_last_scan = False
-    first_t = last_t = None
-    start = time.perf_counter()
-    for sample in source:
-        first_t = sample.t if first_t is None else first_t
-        last_t = sample.t
-        t0 = time.perf_counter()
-        out = pipeline.step(sample)
-        dt = time.perf_counter() - t0
+
+    def on_output(sample: SensorSample, out: PipelineOutput) -> None:
+        nonlocal scans_seen
         if not isinstance(sample, LaserScan):
-            if out.updates and counted_last_scan and result.laser_update_ms:
-                # The scan's filter update waited for this IMU sample (its time): count it.
-                result.laser_update_ms[-1] += 1e3 * dt
-            else:
-                result.imu_step_us.append(1e6 * dt)
-            continue
-        counted_last_scan = False
+            return
         scans_seen += 1
         sr = out.scan_result
         if sr is None:
-            continue
+            return
         if sr.is_reference or sample.scanner not in references:
             references[sample.scanner] = sr.points_levelled.copy()
-            continue
+            return
         if scans_seen <= warmup_scans:
-            continue
-        result.laser_update_ms.append(1e3 * dt)
-        counted_last_scan = True
+            return
+        timed_scans.append(scans_seen - 1)
         for stage in STAGES:
             result.stage_ms[stage].append(1e3 * getattr(sr.timings, stage))
         if sr.alignment is not None and scans_seen % peer_every == 0:
             _compare_icp(result, sr.points_levelled, references[sample.scanner], sr.alignment)
-    result.wall_s = time.perf_counter() - start
-    result.data_s = 0.0 if first_t is None else float(last_t - first_t)
+
+    replayed = replay(source, config, on_output=on_output)
+    result.laser_update_ms = [1e3 * replayed.laser_update_s[i] for i in timed_scans]
+    result.imu_step_us = [1e6 * dt for dt in replayed.imu_step_s]
+    result.wall_s = replayed.wall_time_s
+    result.data_s = replayed.data_duration_s
     return result
 
 

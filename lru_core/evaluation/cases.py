@@ -121,7 +121,7 @@ def run_case(
     source = InMemorySource(run.rig, list(run.iter_samples()), run.truth)
     rejected = 0
 
-    def count_rejections(output: Any) -> None:
+    def count_rejections(_sample: Any, output: Any) -> None:
         nonlocal rejected
         rejected += sum(1 for u in output.updates if not u.accepted)
 

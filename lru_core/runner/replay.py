@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 from ..config import PipelineConfig
 from ..pipeline import LruPipeline, PipelineOutput, warm_up_pipeline
 from ..sources import SampleSource
-from ..types import LaserScan, Pose
+from ..types import LaserScan, Pose, SensorSample
 
 CSV_COLUMNS = [
     "t", "x", "y", "z", "roll", "pitch", "yaw",
@@ -34,7 +34,10 @@ class ReplayResult:
 
     poses: list[Pose] = field(default_factory=list)
     laser_update_s: list[float] = field(default_factory=list)
-    """Wall-clock seconds the pipeline spent on each laser scan (the step only)."""
+    """Wall-clock seconds the pipeline spent on each laser scan (the step only, plus the IMU
+    step that applied its filter update), one per scan in order."""
+    imu_step_s: list[float] = field(default_factory=list)
+    """Wall-clock seconds of each IMU step that applied no laser update."""
     wall_time_s: float = 0.0
     """Seconds the replay loop took (steady state: after the warm-up)."""
     warm_up_s: float = 0.0
@@ -61,9 +64,10 @@ class ReplayResult:
 def replay(
     source: SampleSource,
     config: PipelineConfig,
-    on_output: Callable[[PipelineOutput], None] | None = None,
+    on_output: Callable[[SensorSample, PipelineOutput], None] | None = None,
 ) -> ReplayResult:
-    """Feed every sample of ``source`` through a fresh pipeline and collect its poses."""
+    """Feed every sample of ``source`` through a fresh pipeline and collect its poses;
+    ``on_output(sample, output)`` sees each step's output (outside the timed step)."""
     warm_started = time.perf_counter()
     warm_up_pipeline(config, source.rig)
     pipeline = LruPipeline(config, source.rig)
@@ -76,16 +80,19 @@ def replay(
         last_t = sample.t
         t0 = time.perf_counter()
         output = pipeline.step(sample)
+        dt = time.perf_counter() - t0
         if isinstance(sample, LaserScan):
-            result.laser_update_s.append(time.perf_counter() - t0)
+            result.laser_update_s.append(dt)
         elif output.updates and result.laser_update_s:
             # A scan's filter update waits for the IMU to reach its time: count that step
             # (with its prediction) to the laser update.
-            result.laser_update_s[-1] += time.perf_counter() - t0
+            result.laser_update_s[-1] += dt
+        else:
+            result.imu_step_s.append(dt)
         if output.pose is not None and output.emit:
             result.poses.append(output.pose)
         if on_output is not None:
-            on_output(output)
+            on_output(sample, output)
     result.wall_time_s = time.perf_counter() - start
     result.reference_t = pipeline.reference_t
     result.data_duration_s = 0.0 if first_t is None else float(last_t - first_t)

@@ -139,3 +139,23 @@ def test_replay_of_a_capture_without_imu_says_why_there_are_no_poses(tmp_path, c
                                    ranges=np.full(1141, 9.0, dtype=np.float32)))
     assert main(["replay", str(path), "--out", str(tmp_path / "p.csv")]) == 1
     assert "no IMU samples" in capsys.readouterr().err
+
+
+def test_bench_times_every_matched_scan_and_runs_the_peer_icp(recording):
+    from lru_core.evaluation.bench import STAGES, bench, format_bench
+
+    source = RecordingSource(recording)
+    result = bench(source, load_config().pipeline, warmup_scans=20, peer_every=5)
+    scans = RecordingReader(recording).counts()["laser_scans"]
+    n = len(result.laser_update_ms)
+    # every scan after the warm-up is timed (each scanner's reference scan is not)
+    assert scans - 20 - 2 <= n <= scans - 20
+    assert all(len(result.stage_ms[s]) == n for s in STAGES)
+    assert all(u > 0 for u in result.laser_update_ms)
+    # a laser update includes its stages
+    assert np.median(result.laser_update_ms) >= np.median(result.stage_ms["total"])
+    assert len(result.imu_step_us) > 0.9 * 100 * 12.0 - n
+    assert n // 5 - 2 <= len(result.peer_icp_ms) == len(result.ours_icp_ms) <= n // 5 + 2
+    assert np.median(result.icp_disagreement_mm) < 50.0
+    text = format_bench(result, "test")
+    assert "laser update" in text and "ratio peer/ours" in text
