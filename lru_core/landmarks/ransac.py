@@ -318,7 +318,9 @@ def _refine_arc(pts, beam, usable, cx, cy, r, seed, th, max_miss, max_gap_m, sig
         if idx.shape[0] < max(min_inl, 3):
             return False, cx, cy, r, rms, chord, cov, idx
         cx, cy, r, rms, cov, ok = _circle_fit(pts, idx, 5, th, sigma_floor)
-        if not ok or r > 10.0 * r_max:
+        # Most failed hypotheses are near-straight runs whose fitted circle is far too large;
+        # re-selecting its inliers does not shrink it to a pillar, so stop at once.
+        if not ok or r > 2.0 * r_max:
             return False, cx, cy, r, rms, chord, cov, idx
         s = _best_seed(pts, idx, _CIRCLE, cx, cy, r)
         lo, hi, cnt = _walk(pts, beam, usable, _CIRCLE, cx, cy, r, s, th, max_miss, max_gap_m)
