@@ -321,7 +321,7 @@ class Eskf(FilterBookkeeping):
         if not self._initialised:
             self.initialise(imu.t, imu)
             return
-        if not (np.all(np.isfinite(imu.accel)) and np.all(np.isfinite(imu.gyro))):
+        if not (np.isfinite(imu.accel).all() and np.isfinite(imu.gyro).all()):
             self._stats.imu_rejected += 1
             return
         dt = float(imu.t) - self._t
@@ -555,7 +555,7 @@ class Eskf(FilterBookkeeping):
         k = m.z.shape[0]
         if k == 0:
             return self._reject(m, "no_rows")
-        if not (np.all(np.isfinite(m.z)) and np.all(np.isfinite(m.H)) and np.all(np.isfinite(m.R))):
+        if not (np.isfinite(m.z).all() and np.isfinite(m.H).all() and np.isfinite(m.R).all()):
             return self._reject(m, "bad_value")
         if m.t > self._t + self.cfg.max_extrapolation_s:
             return self._reject(m, "future")
