@@ -19,7 +19,16 @@ class LineRansacConfig(StrictModel):
     inlier_distance_m: float = Field(
         0.02, gt=0.0, description="Max perpendicular distance of an inlier (thDist), m."
     )
-    min_inliers: int = Field(25, ge=2, description="Minimum inliers of a line (thInl).")
+    min_inliers: int = Field(
+        20,
+        ge=2,
+        description=(
+            "Minimum inliers of a line (thInl). The thesis used 25; a deck seen at grazing "
+            "incidence returns about that many points over 4 m, so with 25 it flickered in and "
+            "out of the detections and left heave unmeasured for seconds (sled ss4). 20 keeps "
+            "it; min_length_m and max_rms_m still reject short or ragged runs."
+        ),
+    )
     max_length_m: float = Field(
         40.0,
         gt=0.0,
