@@ -149,9 +149,9 @@ class LruPipeline:
             # the next IMU sample arrive "in the past"). The thesis's loop, too, updated its
             # filter inside the 100 Hz IMU loop.
             self._pending.append((result.measurement.t, scan.scanner, result.measurement))
-        applied = len(self._pending)
+        pending_before = len(self._pending)
         updates = self._apply_pending(self.filter.t)
-        if first_scan or len(self._pending) != applied:
+        if first_scan or len(self._pending) != pending_before:
             # Otherwise the state is the one the last IMU step's pose came from.
             self._last_pose = self.filter.pose()
         # A fresh snapshot per scan, so outputs already handed out keep what they showed.
