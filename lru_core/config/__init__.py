@@ -6,7 +6,8 @@ rejects unknown keys and bad values with a message naming the key, and returns a
 
 * :mod:`.pipeline` — preprocess, landmarks (RANSAC), association, ICP, fusion, output;
 * :mod:`.sim` — simulator defaults (sensor error models);
-* :mod:`.drivers` — SICK, BNO055, IMU-over-UDP, motion telegrams, live runner.
+* :mod:`.drivers` — SICK, BNO055, IMU-over-UDP, motion telegrams, live runner;
+* :mod:`.console` — the operator console (web service, auth, output gate, scene).
 
 Angles in config files are degrees (the edge); code converts them once when reading a field.
 """
@@ -21,6 +22,7 @@ import tomli_w
 from pydantic import ValidationError
 
 from ._base import ConfigError, StrictModel
+from .console import ConsoleConfig
 from .drivers import DriversConfig
 from .pipeline import PipelineConfig
 from .sim import SimConfig
@@ -32,6 +34,7 @@ class LruConfig(StrictModel):
     pipeline: PipelineConfig = PipelineConfig()
     sim: SimConfig = SimConfig()
     drivers: DriversConfig = DriversConfig()
+    console: ConsoleConfig = ConsoleConfig()
 
 
 def _format_validation_error(err: ValidationError, source: str) -> str:
@@ -81,6 +84,7 @@ __all__ = [
     "PipelineConfig",
     "SimConfig",
     "DriversConfig",
+    "ConsoleConfig",
     "load_config",
     "config_from_dict",
     "config_from_toml",

@@ -1,0 +1,79 @@
+"""Configuration of the operator console (``lru console``): the web service, its auth, the
+output gate, recordings made from the console and the 3-D scene.
+
+The console runs the live path in a separate real-time process; the settings here that the
+real-time side needs (the output gate) are read there from the same validated config.
+"""
+
+from __future__ import annotations
+
+from pydantic import Field
+
+from ._base import StrictModel
+
+
+class ConsoleAuthConfig(StrictModel):
+    """Who may read and write (tokens are managed with ``lru console token``)."""
+
+    anonymous_read: bool = Field(
+        False,
+        description=(
+            "Allow reads without a token on a non-loopback bind. Reads are always anonymous "
+            "when the service is bound to loopback."
+        ),
+    )
+    session_ttl_s: float = Field(
+        12 * 3600.0, gt=60.0, le=7 * 86_400.0,
+        description="Lifetime of a browser login cookie, s.",
+    )
+    login_attempts_per_minute: int = Field(
+        5, ge=1, le=1000, description="Failed logins per client address and minute before 429."
+    )
+
+
+class ConsoleOutputConfig(StrictModel):
+    """The output gate (SceneScan / DNV practice): telegrams are marked valid only while on."""
+
+    enabled_at_start: bool = Field(
+        False, description="Gate state when the real-time process starts (off: DNV practice)."
+    )
+    drop_after_s: float = Field(
+        2.0, ge=0.0, le=60.0,
+        description="The gate switches itself off when the status leaves OK for this long, s.",
+    )
+
+
+class ConsoleSceneConfig(StrictModel):
+    """The viser 3-D view."""
+
+    rate_hz: float = Field(10.0, gt=0.0, le=25.0, description="Scene update rate, Hz.")
+    port: int = Field(
+        8081, ge=0, le=65535,
+        description="Port viser serves its client on (it moves on if busy; 0 picks any).",
+    )
+
+
+class ConsoleConfig(StrictModel):
+    """Settings of ``lru console``."""
+
+    host: str = Field("127.0.0.1", min_length=1, description="Address the web service binds.")
+    port: int = Field(8000, ge=0, le=65535, description="Port of the web service (0 = any).")
+    state_dir: str = Field(
+        "console-data",
+        description=(
+            "Folder of the console's own state (console.sqlite: boxes, tokens, audit log, "
+            "settings) and the real-time process's channel socket."
+        ),
+    )
+    recordings_dir: str = Field(
+        "console-data/recordings", description="Folder recordings made from the console go to."
+    )
+    min_free_gb: float = Field(
+        1.0, ge=0.0, description="A recording does not start, and stops, below this free space."
+    )
+    max_body_bytes: int = Field(
+        65_536, ge=1024, description="Requests with a larger body are refused with 413."
+    )
+    auth: ConsoleAuthConfig = ConsoleAuthConfig()
+    output: ConsoleOutputConfig = ConsoleOutputConfig()
+    scene: ConsoleSceneConfig = ConsoleSceneConfig()
