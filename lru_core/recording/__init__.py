@@ -23,6 +23,15 @@ degrees, since a recording is an edge that people and other tools read):
     x, y, z, roll, pitch, yaw in m² / rad²).
 ``raw_telegrams(id INTEGER PRIMARY KEY, t REAL NOT NULL, source TEXT NOT NULL, data BLOB NOT NULL)``
     the bytes as they arrived from a sensor, so a parser fix can be replayed.
+``events(t REAL NOT NULL, utc TEXT NOT NULL, kind TEXT NOT NULL, actor TEXT,``
+``message TEXT NOT NULL, data TEXT)``
+    optional: operator actions and state changes (``boxes``, ``gate``, ``landing_point``,
+    ``note``, ``status``...), ``data`` JSON text or NULL.
+
+``truth``, ``poses``, ``raw_telegrams`` and ``events`` are optional tables, ``rssi`` and the
+IMU's Euler columns optional columns: the reader takes a file without them (the first v1
+description had no ``rssi``) and names any required column that is missing
+(:data:`lru_core.recording.format.TABLE_COLUMNS`).
 
 Every table is indexed on ``t``. The file is in WAL mode: readable while being written, and a
 killed writer leaves a valid file holding everything committed; the writer commits at least
@@ -30,13 +39,15 @@ once a second.
 """
 
 from .format import FORMAT_NAME, FORMAT_VERSION, RecordingError
-from .reader import RecordingReader, TruthTrack
+from .reader import RecordedEvent, RecordedPose, RecordingReader, TruthTrack
 from .writer import RecordingWriter, replace_poses
 
 __all__ = [
     "FORMAT_NAME",
     "FORMAT_VERSION",
     "RecordingError",
+    "RecordedEvent",
+    "RecordedPose",
     "RecordingReader",
     "RecordingWriter",
     "TruthTrack",

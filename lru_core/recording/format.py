@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 FORMAT_NAME = "lru-recording"
 FORMAT_VERSION = 1
 
@@ -35,4 +37,39 @@ CREATE INDEX IF NOT EXISTS raw_telegrams_t ON raw_telegrams (t);
 """
 
 REQUIRED_TABLES = ("meta", "laser_scans", "imu_samples")
-"""Tables a v1 reader needs; ``truth``, ``poses`` and ``raw_telegrams`` are optional."""
+"""Tables a v1 reader needs; ``truth``, ``poses``, ``raw_telegrams`` and ``events`` are
+optional (an absent one reads as empty)."""
+
+
+@dataclass(frozen=True)
+class TableColumns:
+    """The columns a reader needs in one table, and those it can do without."""
+
+    required: tuple[str, ...]
+    optional: tuple[str, ...] = ()
+
+
+TABLE_COLUMNS: dict[str, TableColumns] = {
+    "laser_scans": TableColumns(
+        required=("t", "scanner", "start_angle_deg", "step_deg", "scan_rate_hz", "ranges"),
+        # The first v1 description had no rssi column; scanners without remission leave it NULL.
+        optional=("rssi",),
+    ),
+    "imu_samples": TableColumns(
+        required=("t", "imu", "ax", "ay", "az", "gx", "gy", "gz"),
+        optional=("roll", "pitch", "yaw"),
+    ),
+    "truth": TableColumns(required=("t", "x", "y", "z", "roll", "pitch", "yaw")),
+    "poses": TableColumns(
+        required=("t", "x", "y", "z", "roll", "pitch", "yaw"),
+        optional=("vx", "vy", "vz", "status", "covariance"),
+    ),
+    "raw_telegrams": TableColumns(required=("t", "source", "data")),
+    "events": TableColumns(
+        required=("t", "kind", "message"),
+        optional=("utc", "actor", "data"),
+    ),
+}
+"""What the reader selects from each table. A missing optional column reads as NULL; a missing
+required column is an error naming it. Columns a later writer adds are ignored, except in
+``poses``, whose extra columns (per-axis flags, for instance) are passed on as they are."""

@@ -1,19 +1,33 @@
-"""Read a v1 recording: sensor samples in time order, truth, poses, raw telegrams."""
+"""Read a v1 recording: sensor samples in time order, truth, poses, raw telegrams, events.
+
+The reader is lenient about what it may lack and strict about what it reads: an optional
+table that is absent reads as empty, an optional column that is absent reads as NULL (the
+first v1 description had no ``rssi``), and a required column that is missing, or a value of
+the wrong type, is a :class:`RecordingError` naming the table, column and row.
+
+Iterators take an optional ``on_bad_row`` callback: without it the first bad row raises; with
+it, each bad row's error goes to the callback and the row is skipped, so a tool can take what
+is readable from a damaged file and say what it left out.
+"""
 
 from __future__ import annotations
 
 import heapq
 import json
 import sqlite3
-from collections.abc import Iterator
-from dataclasses import dataclass
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ..types import ImuSample, LaserScan, Rig, SensorSample
-from .format import FORMAT_NAME, FORMAT_VERSION, REQUIRED_TABLES, RecordingError
+from .format import FORMAT_NAME, FORMAT_VERSION, REQUIRED_TABLES, TABLE_COLUMNS, RecordingError
+
+BadRowHandler = Callable[[RecordingError], None]
+"""Receives the error of a row that cannot be decoded; the row is then skipped."""
 
 
 @dataclass(frozen=True)
@@ -46,6 +60,45 @@ class TruthTrack:
         unwrapped = np.unwrap(self.rpy, axis=0)
         rpy = np.column_stack([np.interp(t, self.t, unwrapped[:, i]) for i in range(3)])
         return pos, rpy
+
+
+@dataclass(frozen=True)
+class RecordedPose:
+    """One row of the ``poses`` table: the pipeline's output as it was recorded."""
+
+    t: float
+    """Time, s."""
+    position: NDArray[np.float64]
+    """(3,) x, y, z, m."""
+    rpy: NDArray[np.float64]
+    """(3,) roll, pitch, yaw, rad."""
+    velocity: NDArray[np.float64] | None = None
+    """(3,) velocity in L, m/s, where recorded."""
+    status: str | None = None
+    """The pose status (a :class:`lru_core.types.PoseStatus` value), where recorded."""
+    covariance: NDArray[np.float64] | None = None
+    """(6, 6) covariance of x, y, z, roll, pitch, yaw in m² / rad², where recorded."""
+    extra: dict[str, Any] = field(default_factory=dict)
+    """Columns a later writer added (per-axis flags, for instance), as SQLite returned them;
+    text that holds JSON is decoded."""
+
+
+@dataclass(frozen=True)
+class RecordedEvent:
+    """One row of the optional ``events`` table (operator actions, gate changes, notes)."""
+
+    t: float
+    """Time on the recording's clock, s."""
+    utc: str | None
+    """Wall-clock time, ISO-8601, where recorded."""
+    kind: str
+    """``boxes``, ``gate``, ``landing_point``, ``note``, ``status``..."""
+    actor: str | None
+    """Who did it (a user name, or the real-time process), where recorded."""
+    message: str
+    """One line for a person."""
+    data: Any = None
+    """The JSON ``data`` decoded; the text itself when it is not JSON; None when NULL."""
 
 
 class RecordingReader:
@@ -81,6 +134,17 @@ class RecordingReader:
         if missing:
             raise RecordingError(f"{self.path} is missing table(s): {', '.join(missing)}")
         try:
+            self.columns: dict[str, tuple[str, ...]] = {
+                table: tuple(row[1] for row in self._db.execute(f'PRAGMA table_info("{table}")'))
+                for table in TABLE_COLUMNS
+                if table in tables
+            }
+        except sqlite3.DatabaseError as err:
+            raise RecordingError(f"{self.path} is corrupt or unreadable: {err}") from None
+        for table in REQUIRED_TABLES:
+            if table in TABLE_COLUMNS:
+                self._check_columns(table)
+        try:
             self.rig = Rig.from_json(self.meta["rig"])
         except KeyError:
             raise RecordingError(f"{self.path} has no rig in its meta table") from None
@@ -105,30 +169,26 @@ class RecordingReader:
         self.close()
 
     # -- sensor stream -------------------------------------------------------------------
-    def iter_scans(self) -> Iterator[LaserScan]:
-        rows = self._query(
-            "SELECT id, t, scanner, start_angle_deg, step_deg, scan_rate_hz, ranges, rssi "
-            "FROM laser_scans ORDER BY t, id"
+    def iter_scans(self, on_bad_row: BadRowHandler | None = None) -> Iterator[LaserScan]:
+        """Laser scans in time order."""
+        rows = self._select(
+            "laser_scans",
+            ("t", "scanner", "start_angle_deg", "step_deg", "scan_rate_hz", "ranges", "rssi"),
         )
-        for row_id, t, scanner, start, step, rate, ranges, rssi in rows:
-            yield self._decode_scan(row_id, t, scanner, start, step, rate, ranges, rssi)
+        for row_id, *values in rows:
+            try:
+                yield self._decode_scan(row_id, *values)
+            except RecordingError as err:
+                self._bad_row(err, on_bad_row)
 
-    def iter_imu(self) -> Iterator[ImuSample]:
-        rows = self._query(
-            "SELECT id, t, imu, ax, ay, az, gx, gy, gz, roll, pitch, yaw "
-            "FROM imu_samples ORDER BY t, id"
-        )
-        for row_id, t, imu, *values in rows:
-            if any(v is None for v in values[:6]):
-                raise RecordingError(f"{self.path}: imu_samples row {row_id} lacks accel/gyro")
-            euler = values[6:]
-            yield ImuSample(
-                t=float(t),
-                imu=imu,
-                accel=np.array(values[0:3], dtype=float),
-                gyro=np.array(values[3:6], dtype=float),
-                euler=None if any(v is None for v in euler) else np.deg2rad(euler),
-            )
+    def iter_imu(self, on_bad_row: BadRowHandler | None = None) -> Iterator[ImuSample]:
+        """IMU samples in time order."""
+        columns = ("t", "imu", "ax", "ay", "az", "gx", "gy", "gz", "roll", "pitch", "yaw")
+        for row_id, *values in self._select("imu_samples", columns):
+            try:
+                yield self._decode_imu(row_id, *values)
+            except RecordingError as err:
+                self._bad_row(err, on_bad_row)
 
     def iter_samples(self) -> Iterator[SensorSample]:
         """All scans and IMU samples in time order; at equal t the IMU sample comes first."""
@@ -144,34 +204,132 @@ class RecordingReader:
     def poses(self) -> TruthTrack | None:
         return self._track("poses")
 
-    def iter_raw(self, source: str | None = None) -> Iterator[tuple[float, str, bytes]]:
+    def iter_poses(self, on_bad_row: BadRowHandler | None = None) -> Iterator[RecordedPose]:
+        """The ``poses`` rows in time order, with status, covariance and any extra columns."""
+        if "poses" not in self.tables:
+            return
+        known = ("t", "x", "y", "z", "roll", "pitch", "yaw", "vx", "vy", "vz", "status",
+                 "covariance")
+        extra = tuple(c for c in self.columns["poses"] if c not in known and c != "id")
+        for row_id, *values in self._select("poses", known + extra):
+            try:
+                extras = dict(zip(extra, values[len(known) :]))
+                yield self._decode_pose(row_id, values[: len(known)], extras)
+            except RecordingError as err:
+                self._bad_row(err, on_bad_row)
+
+    def events(self, on_bad_row: BadRowHandler | None = None) -> list[RecordedEvent]:
+        """The optional ``events`` table in time order; empty when the table is missing."""
+        if "events" not in self.tables:
+            return []
+        out = []
+        columns = ("t", "utc", "kind", "actor", "message", "data")
+        for row_id, t, utc, kind, actor, message, data in self._select("events", columns):
+            try:
+                out.append(
+                    RecordedEvent(
+                        t=self._number("events", row_id, "t", t),
+                        utc=self._text("events", row_id, "utc", utc, nullable=True),
+                        kind=self._text("events", row_id, "kind", kind),
+                        actor=self._text("events", row_id, "actor", actor, nullable=True),
+                        message=self._text("events", row_id, "message", message),
+                        data=_maybe_json(data),
+                    )
+                )
+            except RecordingError as err:
+                self._bad_row(err, on_bad_row)
+        return out
+
+    def iter_raw(
+        self, source: str | None = None, on_bad_row: BadRowHandler | None = None
+    ) -> Iterator[tuple[float, str, bytes]]:
         if "raw_telegrams" not in self.tables:
             return
-        if source is None:
-            rows = self._query("SELECT t, source, data FROM raw_telegrams ORDER BY t, id")
-        else:
-            rows = self._query(
-                "SELECT t, source, data FROM raw_telegrams WHERE source = ? ORDER BY t, id",
-                (source,),
-            )
-        for t, src, data in rows:
-            yield float(t), src, bytes(data)
+        where = "" if source is None else "source = ?"
+        params = () if source is None else (source,)
+        for row_id, t, src, data in self._select(
+            "raw_telegrams", ("t", "source", "data"), where=where, params=params
+        ):
+            try:
+                yield (
+                    self._number("raw_telegrams", row_id, "t", t),
+                    self._text("raw_telegrams", row_id, "source", src),
+                    self._blob("raw_telegrams", row_id, "data", data),
+                )
+            except RecordingError as err:
+                self._bad_row(err, on_bad_row)
 
     def counts(self) -> dict[str, int]:
         return {name: self._count(name) for name in sorted(self.tables)}
 
     # -- internals -----------------------------------------------------------------------
+    def _check_columns(self, table: str) -> None:
+        """Raise naming every required column ``table`` lacks."""
+        have = set(self.columns.get(table, ()))
+        missing = [c for c in TABLE_COLUMNS[table].required if c not in have]
+        if missing:
+            names = ", ".join(repr(c) for c in missing)
+            raise RecordingError(
+                f"{self.path}: table {table} has no column {names}, which a v1 reader needs "
+                f"(it has {', '.join(self.columns.get(table, ())) or 'no columns'})"
+            )
+
+    def _select(
+        self, table: str, columns: tuple[str, ...], where: str = "", params: tuple = ()
+    ) -> Iterator[tuple]:
+        """``rowid``, then ``columns`` of ``table`` in time order; absent optional ones NULL."""
+        self._check_columns(table)
+        have = set(self.columns[table])
+        exprs = ", ".join(f'"{c}"' if c in have else f"NULL AS {c}" for c in columns)
+        clause = f" WHERE {where}" if where else ""
+        return self._query(f"SELECT rowid, {exprs} FROM {table}{clause} ORDER BY t, rowid", params)
+
+    def _bad_row(self, err: RecordingError, on_bad_row: BadRowHandler | None) -> None:
+        if on_bad_row is None:
+            raise err
+        on_bad_row(err)
+
+    def _number(self, table: str, row_id: int, column: str, value: Any) -> float:
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            return float(value)
+        raise RecordingError(
+            f"{self.path}: {table} row {row_id} has {column} = {_show(value)}, expected a number"
+        )
+
+    def _text(
+        self, table: str, row_id: int, column: str, value: Any, nullable: bool = False
+    ) -> str | None:
+        if isinstance(value, str) or (nullable and value is None):
+            return value
+        raise RecordingError(
+            f"{self.path}: {table} row {row_id} has {column} = {_show(value)}, expected text"
+        )
+
+    def _blob(self, table: str, row_id: int, column: str, value: Any) -> bytes:
+        if isinstance(value, bytes):
+            return value
+        raise RecordingError(
+            f"{self.path}: {table} row {row_id} has {column} = {_show(value)}, expected a blob"
+        )
+
     def _track(self, table: str) -> TruthTrack | None:
         if table not in self.tables:
             return None
-        rows = list(self._query(f"SELECT t, x, y, z, roll, pitch, yaw FROM {table} ORDER BY t"))
+        columns = ("t", "x", "y", "z", "roll", "pitch", "yaw")
+        rows = list(self._select(table, columns))
         if not rows:
             return None
-        data = np.asarray(rows, dtype=float)
+        try:
+            data = np.asarray(rows, dtype=float)[:, 1:]
+        except (TypeError, ValueError):
+            for row_id, *values in rows:  # find the culprit for the message
+                for column, value in zip(columns, values):
+                    self._number(table, row_id, column, value)
+            raise
         return TruthTrack(t=data[:, 0], position=data[:, 1:4], rpy=np.deg2rad(data[:, 4:7]))
 
     def _count(self, table: str) -> int:
-        return int(next(iter(self._query(f"SELECT COUNT(*) FROM {table}")))[0])
+        return int(next(iter(self._query(f'SELECT COUNT(*) FROM "{table}"')))[0])
 
     def _query(self, sql: str, params: tuple = ()) -> Iterator[tuple]:
         try:
@@ -187,14 +345,20 @@ class RecordingReader:
     def _decode_scan(
         self,
         row_id: int,
-        t: float,
-        scanner: str,
-        start_deg: float,
-        step_deg: float,
-        rate: float,
-        ranges: bytes,
-        rssi: bytes | None,
+        t: Any,
+        scanner: Any,
+        start_deg: Any,
+        step_deg: Any,
+        rate: Any,
+        ranges: Any,
+        rssi: Any,
     ) -> LaserScan:
+        table = "laser_scans"
+        t = self._number(table, row_id, "t", t)
+        scanner = self._text(table, row_id, "scanner", scanner)
+        start_deg = self._number(table, row_id, "start_angle_deg", start_deg)
+        step_deg = self._number(table, row_id, "step_deg", step_deg)
+        rate = self._number(table, row_id, "scan_rate_hz", rate)
         if not isinstance(ranges, bytes) or len(ranges) % 4 != 0:
             raise RecordingError(
                 f"{self.path}: laser_scans row {row_id} has a ranges blob that is not float32"
@@ -202,18 +366,83 @@ class RecordingReader:
         r = np.frombuffer(ranges, dtype="<f4").astype(np.float32)
         rssi_arr = None
         if rssi is not None:
-            if len(rssi) != 2 * r.shape[0]:
-                raise RecordingError(f"{self.path}: laser_scans row {row_id} has a bad rssi blob")
+            if not isinstance(rssi, bytes) or len(rssi) != 2 * r.shape[0]:
+                raise RecordingError(
+                    f"{self.path}: laser_scans row {row_id} has an rssi blob that is not "
+                    f"{r.shape[0]} uint16 values"
+                )
             rssi_arr = np.frombuffer(rssi, dtype="<u2").astype(np.uint16)
         try:
             return LaserScan(
-                t=float(t),
+                t=t,
                 scanner=scanner,
                 start_angle_rad=float(np.deg2rad(start_deg)),
                 step_rad=float(np.deg2rad(step_deg)),
-                scan_rate_hz=float(rate),
+                scan_rate_hz=rate,
                 ranges=r,
                 rssi=rssi_arr,
             )
         except ValueError as err:
             raise RecordingError(f"{self.path}: laser_scans row {row_id}: {err}") from None
+
+    def _decode_imu(self, row_id: int, t: Any, imu: Any, *values: Any) -> ImuSample:
+        table = "imu_samples"
+        names = ("ax", "ay", "az", "gx", "gy", "gz", "roll", "pitch", "yaw")
+        if any(v is None for v in values[:6]):
+            raise RecordingError(f"{self.path}: imu_samples row {row_id} lacks accel/gyro")
+        numbers = [
+            None if v is None else self._number(table, row_id, c, v) for c, v in zip(names, values)
+        ]
+        euler = numbers[6:]
+        return ImuSample(
+            t=self._number(table, row_id, "t", t),
+            imu=self._text(table, row_id, "imu", imu),
+            accel=np.array(numbers[0:3], dtype=float),
+            gyro=np.array(numbers[3:6], dtype=float),
+            euler=None if any(v is None for v in euler) else np.deg2rad(euler),
+        )
+
+    def _decode_pose(self, row_id: int, values: list[Any], extra: dict[str, Any]) -> RecordedPose:
+        table = "poses"
+        t, x, y, z, roll, pitch, yaw, vx, vy, vz, status, covariance = values
+        names = ("t", "x", "y", "z", "roll", "pitch", "yaw")
+        pose = [self._number(table, row_id, c, v) for c, v in zip(names, values)]
+        velocity = None
+        if not any(v is None for v in (vx, vy, vz)):
+            speeds = zip(("vx", "vy", "vz"), (vx, vy, vz))
+            velocity = np.array([self._number(table, row_id, c, v) for c, v in speeds])
+        cov = None
+        if covariance is not None:
+            if not isinstance(covariance, bytes) or len(covariance) != 36 * 8:
+                raise RecordingError(
+                    f"{self.path}: poses row {row_id} has a covariance blob that is not "
+                    "6×6 float64"
+                )
+            cov = np.frombuffer(covariance, dtype="<f8").reshape(6, 6).astype(float)
+        return RecordedPose(
+            t=pose[0],
+            position=np.array(pose[1:4]),
+            rpy=np.deg2rad(pose[4:7]),
+            velocity=velocity,
+            status=self._text(table, row_id, "status", status, nullable=True),
+            covariance=cov,
+            extra={k: _maybe_json(v) for k, v in extra.items()},
+        )
+
+
+def _maybe_json(value: Any) -> Any:
+    """Text holding JSON decoded; anything else as it is."""
+    if isinstance(value, str):
+        try:
+            return json.loads(value)
+        except json.JSONDecodeError:
+            return value
+    return value
+
+
+def _show(value: Any) -> str:
+    """A short, safe rendering of a bad value for an error message."""
+    if isinstance(value, bytes):
+        return f"a {len(value)}-byte blob"
+    text = repr(value)
+    return text if len(text) <= 40 else text[:37] + "..."
