@@ -17,6 +17,7 @@ COMMAND_MODULES = [
     "evaluate",
     "bench",
     "import_capture",
+    "export_mcap",
     "run",
 ]
 

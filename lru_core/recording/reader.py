@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import heapq
 import json
+import math
 import sqlite3
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
@@ -169,11 +170,18 @@ class RecordingReader:
         self.close()
 
     # -- sensor stream -------------------------------------------------------------------
-    def iter_scans(self, on_bad_row: BadRowHandler | None = None) -> Iterator[LaserScan]:
-        """Laser scans in time order."""
+    def iter_scans(
+        self,
+        on_bad_row: BadRowHandler | None = None,
+        t_min: float | None = None,
+        t_max: float | None = None,
+    ) -> Iterator[LaserScan]:
+        """Laser scans in time order (those with ``t_min <= t <= t_max`` when given)."""
         rows = self._select(
             "laser_scans",
             ("t", "scanner", "start_angle_deg", "step_deg", "scan_rate_hz", "ranges", "rssi"),
+            t_min=t_min,
+            t_max=t_max,
         )
         for row_id, *values in rows:
             try:
@@ -181,10 +189,15 @@ class RecordingReader:
             except RecordingError as err:
                 self._bad_row(err, on_bad_row)
 
-    def iter_imu(self, on_bad_row: BadRowHandler | None = None) -> Iterator[ImuSample]:
-        """IMU samples in time order."""
+    def iter_imu(
+        self,
+        on_bad_row: BadRowHandler | None = None,
+        t_min: float | None = None,
+        t_max: float | None = None,
+    ) -> Iterator[ImuSample]:
+        """IMU samples in time order (those with ``t_min <= t <= t_max`` when given)."""
         columns = ("t", "imu", "ax", "ay", "az", "gx", "gy", "gz", "roll", "pitch", "yaw")
-        for row_id, *values in self._select("imu_samples", columns):
+        for row_id, *values in self._select("imu_samples", columns, t_min=t_min, t_max=t_max):
             try:
                 yield self._decode_imu(row_id, *values)
             except RecordingError as err:
@@ -204,27 +217,38 @@ class RecordingReader:
     def poses(self) -> TruthTrack | None:
         return self._track("poses")
 
-    def iter_poses(self, on_bad_row: BadRowHandler | None = None) -> Iterator[RecordedPose]:
+    def iter_poses(
+        self,
+        on_bad_row: BadRowHandler | None = None,
+        t_min: float | None = None,
+        t_max: float | None = None,
+    ) -> Iterator[RecordedPose]:
         """The ``poses`` rows in time order, with status, covariance and any extra columns."""
         if "poses" not in self.tables:
             return
         known = ("t", "x", "y", "z", "roll", "pitch", "yaw", "vx", "vy", "vz", "status",
                  "covariance")
         extra = tuple(c for c in self.columns["poses"] if c not in known and c != "id")
-        for row_id, *values in self._select("poses", known + extra):
+        for row_id, *values in self._select("poses", known + extra, t_min=t_min, t_max=t_max):
             try:
                 extras = dict(zip(extra, values[len(known) :]))
                 yield self._decode_pose(row_id, values[: len(known)], extras)
             except RecordingError as err:
                 self._bad_row(err, on_bad_row)
 
-    def events(self, on_bad_row: BadRowHandler | None = None) -> list[RecordedEvent]:
+    def events(
+        self,
+        on_bad_row: BadRowHandler | None = None,
+        t_min: float | None = None,
+        t_max: float | None = None,
+    ) -> list[RecordedEvent]:
         """The optional ``events`` table in time order; empty when the table is missing."""
         if "events" not in self.tables:
             return []
         out = []
         columns = ("t", "utc", "kind", "actor", "message", "data")
-        for row_id, t, utc, kind, actor, message, data in self._select("events", columns):
+        rows = self._select("events", columns, t_min=t_min, t_max=t_max)
+        for row_id, t, utc, kind, actor, message, data in rows:
             try:
                 out.append(
                     RecordedEvent(
@@ -259,6 +283,19 @@ class RecordingReader:
             except RecordingError as err:
                 self._bad_row(err, on_bad_row)
 
+    def time_span(self) -> tuple[float, float] | None:
+        """First and last sensor sample time (scans and IMU), s; None without samples."""
+        ends = []
+        for table in ("laser_scans", "imu_samples"):
+            if table in self.tables:
+                ends.extend(next(iter(self._query(f"SELECT MIN(t), MAX(t) FROM {table}"))))
+        ends = [float(v) for v in ends if isinstance(v, (int, float))]
+        return (min(ends), max(ends)) if ends else None
+
+    def count(self, table: str) -> int:
+        """Rows in ``table``; 0 when the recording has no such table."""
+        return self._count(table) if table in self.tables else 0
+
     def counts(self) -> dict[str, int]:
         return {name: self._count(name) for name in sorted(self.tables)}
 
@@ -275,13 +312,26 @@ class RecordingReader:
             )
 
     def _select(
-        self, table: str, columns: tuple[str, ...], where: str = "", params: tuple = ()
+        self,
+        table: str,
+        columns: tuple[str, ...],
+        where: str = "",
+        params: tuple = (),
+        t_min: float | None = None,
+        t_max: float | None = None,
     ) -> Iterator[tuple]:
         """``rowid``, then ``columns`` of ``table`` in time order; absent optional ones NULL."""
         self._check_columns(table)
         have = set(self.columns[table])
         exprs = ", ".join(f'"{c}"' if c in have else f"NULL AS {c}" for c in columns)
-        clause = f" WHERE {where}" if where else ""
+        conditions = [where] if where else []
+        if t_min is not None:
+            conditions.append("t >= ?")
+            params = (*params, float(t_min))
+        if t_max is not None:
+            conditions.append("t <= ?")
+            params = (*params, float(t_max))
+        clause = f" WHERE {' AND '.join(conditions)}" if conditions else ""
         return self._query(f"SELECT rowid, {exprs} FROM {table}{clause} ORDER BY t, rowid", params)
 
     def _bad_row(self, err: RecordingError, on_bad_row: BadRowHandler | None) -> None:
@@ -387,30 +437,30 @@ class RecordingReader:
 
     def _decode_imu(self, row_id: int, t: Any, imu: Any, *values: Any) -> ImuSample:
         table = "imu_samples"
-        names = ("ax", "ay", "az", "gx", "gy", "gz", "roll", "pitch", "yaw")
         if any(v is None for v in values[:6]):
             raise RecordingError(f"{self.path}: imu_samples row {row_id} lacks accel/gyro")
-        numbers = [
-            None if v is None else self._number(table, row_id, c, v) for c, v in zip(names, values)
-        ]
-        euler = numbers[6:]
+        numbers = self._numbers(table, row_id, _IMU_NUMBERS, (t, *values[:6]))
+        euler = values[6:]
+        if any(v is None for v in euler):
+            euler_rad = None
+        else:
+            euler_rad = np.radians(self._numbers(table, row_id, _IMU_NUMBERS[7:], euler))
         return ImuSample(
-            t=self._number(table, row_id, "t", t),
+            t=float(numbers[0]),
             imu=self._text(table, row_id, "imu", imu),
-            accel=np.array(numbers[0:3], dtype=float),
-            gyro=np.array(numbers[3:6], dtype=float),
-            euler=None if any(v is None for v in euler) else np.deg2rad(euler),
+            accel=np.array(numbers[1:4], dtype=float),
+            gyro=np.array(numbers[4:7], dtype=float),
+            euler=euler_rad,
         )
 
     def _decode_pose(self, row_id: int, values: list[Any], extra: dict[str, Any]) -> RecordedPose:
         table = "poses"
-        t, x, y, z, roll, pitch, yaw, vx, vy, vz, status, covariance = values
-        names = ("t", "x", "y", "z", "roll", "pitch", "yaw")
-        pose = [self._number(table, row_id, c, v) for c, v in zip(names, values)]
+        *_, vx, vy, vz, status, covariance = values
+        t, x, y, z, roll, pitch, yaw = self._numbers(table, row_id, _POSE_NUMBERS, values[:7])
         velocity = None
         if not any(v is None for v in (vx, vy, vz)):
-            speeds = zip(("vx", "vy", "vz"), (vx, vy, vz))
-            velocity = np.array([self._number(table, row_id, c, v) for c, v in speeds])
+            speeds = self._numbers(table, row_id, _POSE_NUMBERS[7:], (vx, vy, vz))
+            velocity = np.array(speeds, dtype=float)
         cov = None
         if covariance is not None:
             if not isinstance(covariance, bytes) or len(covariance) != 36 * 8:
@@ -420,14 +470,28 @@ class RecordingReader:
                 )
             cov = np.frombuffer(covariance, dtype="<f8").reshape(6, 6).astype(float)
         return RecordedPose(
-            t=pose[0],
-            position=np.array(pose[1:4]),
-            rpy=np.deg2rad(pose[4:7]),
+            t=float(t),
+            position=np.array((x, y, z), dtype=float),
+            rpy=np.array((math.radians(roll), math.radians(pitch), math.radians(yaw))),
             velocity=velocity,
             status=self._text(table, row_id, "status", status, nullable=True),
             covariance=cov,
-            extra={k: _maybe_json(v) for k, v in extra.items()},
+            extra={k: _maybe_json(v) for k, v in extra.items()} if extra else {},
         )
+
+    def _numbers(
+        self, table: str, row_id: int, columns: tuple[str, ...], values: tuple | list
+    ) -> tuple | list:
+        """``values`` when all are numbers (the common case, checked cheaply), else the error
+        naming the first column that is not."""
+        if all(type(v) in _NUMBER_TYPES for v in values):
+            return values
+        return [self._number(table, row_id, c, v) for c, v in zip(columns, values)]
+
+
+_NUMBER_TYPES = frozenset((float, int))
+_IMU_NUMBERS = ("t", "ax", "ay", "az", "gx", "gy", "gz", "roll", "pitch", "yaw")
+_POSE_NUMBERS = ("t", "x", "y", "z", "roll", "pitch", "yaw", "vx", "vy", "vz")
 
 
 def _maybe_json(value: Any) -> Any:

@@ -1,0 +1,389 @@
+"""Write a v1 recording as MCAP with the Foxglove schemas, for Foxglove and Lichtblick.
+
+Topics (log time = the row's time on the recording's clock, in ns):
+
+==================  ==========================  ============================================
+topic               schema                      from
+==================  ==========================  ============================================
+/scan/<scanner>     foxglove.LaserScan          ``laser_scans`` (frame ``<scanner>``; RSSI
+                                                as intensities where recorded)
+/imu                lru.ImuSample (JSON)        ``imu_samples`` (SI; units in the schema)
+/pose               foxglove.PoseInFrame        ``poses`` (frame ``level``)
+/tf                 foxglove.FrameTransform     ``level → body`` per pose; ``body → sensor``
+                                                from the rig at the start and every second
+/status             lru.PoseStatus (JSON)       ``poses``: status, flags, sigma, covariance
+/events             lru.Event (JSON)            the optional ``events`` table
+/truth              foxglove.PoseInFrame        ``truth`` (simulated recordings)
+/landmarks          foxglove.SceneUpdate        ``--detections``: the pipeline re-run
+==================  ==========================  ============================================
+
+Why foxglove-sdk: its message classes are the Foxglove well-known schemas themselves,
+encoded as protobuf in compiled code (about 10× faster than JSON-encoding a 1141-beam scan in
+Python, which alone would cap the export near real time × 12), and its MCAP writer is the
+reference one. Readers need nothing of ours: every schema is in the file.
+
+A damaged recording exports what is readable: a bad row is skipped, a table that stops being
+readable ends its topic there, and :class:`ExportSummary` lists what was left out.
+"""
+
+from __future__ import annotations
+
+import heapq
+import json
+import os
+import time
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import foxglove
+from foxglove.channels import (
+    FrameTransformChannel,
+    LaserScanChannel,
+    PoseInFrameChannel,
+    SceneUpdateChannel,
+)
+from foxglove.mcap import MCAPCompression, MCAPWriteOptions
+
+from ..recording import RecordedPose, RecordingError, RecordingReader
+from ..types import LaserScan, Rig
+from . import foxglove_messages as fm
+
+STATIC_TF_PERIOD_S = 1.0
+"""The rig's ``body → sensor`` transforms are repeated this often, so that a viewer that
+seeks into the middle of the file finds them in its look-back window."""
+
+MAX_LISTED_PROBLEMS = 20
+
+Item = tuple[int, int, str, Any]
+"""(log time ns, tie-break order, topic, message) of one message to write."""
+
+
+@dataclass
+class ExportSummary:
+    """What an export wrote and what it left out."""
+
+    path: Path
+    messages: dict[str, int] = field(default_factory=dict)
+    """Messages written per topic."""
+    problems: list[str] = field(default_factory=list)
+    """What was skipped and why, first :data:`MAX_LISTED_PROBLEMS` in full."""
+    skipped_rows: int = 0
+    """Rows that could not be decoded (or had a time before the clock's zero)."""
+    pose_source: str = "none"
+    """Where /pose, /tf and /status came from: "recording", "re-run" or "none"."""
+    t_start: float | None = None
+    t_end: float | None = None
+    """Exported window on the recording's clock, s."""
+    wall_time_s: float = 0.0
+
+    @property
+    def data_duration_s(self) -> float:
+        if self.t_start is None or self.t_end is None:
+            return 0.0
+        return self.t_end - self.t_start
+
+    @property
+    def real_time_factor(self) -> float:
+        return self.data_duration_s / self.wall_time_s if self.wall_time_s > 0 else float("inf")
+
+    def note(self, problem: str, rows: int = 1) -> None:
+        self.skipped_rows += rows
+        if len(self.problems) < MAX_LISTED_PROBLEMS:
+            self.problems.append(problem)
+        elif len(self.problems) == MAX_LISTED_PROBLEMS:
+            self.problems.append("(further problems not listed)")
+
+
+def export_mcap(
+    recording: str | Path,
+    out: str | Path,
+    *,
+    t_from: float | None = None,
+    t_to: float | None = None,
+    detections: bool = False,
+    config: Any = None,
+    compression: str = "lz4",
+) -> ExportSummary:
+    """Export ``recording`` to the MCAP file ``out`` (replaced if it exists).
+
+    Args:
+        recording: A v1 recording (.sqlite).
+        out: The MCAP file to write; written beside it first and renamed when complete.
+        t_from: Start of the window, s after the recording's first sensor sample.
+        t_to: End of the window, s after the recording's first sensor sample.
+        detections: Re-run the pipeline over the recording and add /landmarks (and /pose,
+            /tf, /status from the re-run when the recording has no poses).
+        config: The :class:`lru_core.config.LruConfig` for the re-run (defaults if None).
+        compression: "lz4", "zstd" or "none" for the MCAP chunks.
+
+    Raises:
+        RecordingError: The file is not a readable recording at all (nothing to export).
+    """
+    started = time.perf_counter()
+    out = Path(out)
+    summary = ExportSummary(path=out)
+    with RecordingReader(recording) as reader:
+        span = reader.time_span()
+        if span is not None:
+            t0 = span[0]
+            summary.t_start = span[0] if t_from is None else t0 + t_from
+            summary.t_end = span[1] if t_to is None else min(span[1], t0 + t_to)
+        if t_from is not None and t_to is not None and t_to < t_from:
+            raise RecordingError(f"--to ({t_to} s) is before --from ({t_from} s)")
+        window = (
+            (summary.t_start, summary.t_end) if (t_from, t_to) != (None, None) else (None, None)
+        )
+
+        rerun: _Rerun | None = None
+        if detections:
+            rerun = _rerun_pipeline(recording, config, summary)
+
+        streams = _streams(reader, summary, window, rerun)
+        partial = out.with_name(out.name + ".partial")
+        try:
+            _write(partial, streams, reader, summary, compression, recording)
+            os.replace(partial, out)
+        except BaseException:
+            partial.unlink(missing_ok=True)
+            raise
+    summary.wall_time_s = time.perf_counter() - started
+    return summary
+
+
+# -- streams -------------------------------------------------------------------------------
+@dataclass
+class _Rerun:
+    poses: list[RecordedPose] = field(default_factory=list)
+    scenes: list[tuple[float, str, tuple, Any, tuple[float, float, float], float]] = field(
+        default_factory=list
+    )
+    """Per scan: (t, scanner, landmark views, rpy used, plane normal in L, scan rate)."""
+
+
+def _rerun_pipeline(recording: str | Path, config: Any, summary: ExportSummary) -> _Rerun:
+    """Run the pipeline over the recording as ``lru replay`` does, keeping each scan's
+    detected landmarks and the emitted poses."""
+    from ..config import LruConfig
+    from ..runner.replay import replay
+    from ..sources import RecordingSource
+
+    cfg = config if config is not None else LruConfig()
+    rerun = _Rerun()
+    normals = {"xy": (0.0, 0.0, 1.0), "xz": (0.0, 1.0, 0.0)}
+
+    def collect(sample: Any, output: Any) -> None:
+        if output.pose is not None and output.emit:
+            p = output.pose
+            rerun.poses.append(
+                RecordedPose(
+                    t=p.t,
+                    position=p.position,
+                    rpy=p.rpy,
+                    velocity=p.velocity,
+                    status=p.status.value,
+                    covariance=p.covariance,
+                )
+            )
+        res = output.scan_result
+        if isinstance(sample, LaserScan) and res is not None:
+            rerun.scenes.append(
+                (
+                    res.t,
+                    res.scanner,
+                    res.landmarks,
+                    res.rpy_used,
+                    normals[res.projection],
+                    sample.scan_rate_hz,
+                )
+            )
+
+    try:
+        replay(RecordingSource(Path(recording)), cfg.pipeline, on_output=collect)
+    except RecordingError as err:
+        summary.note(f"landmarks: the pipeline re-run stopped early: {err}", rows=0)
+    return rerun
+
+
+def _streams(
+    reader: RecordingReader,
+    summary: ExportSummary,
+    window: tuple[float | None, float | None],
+    rerun: _Rerun | None,
+) -> list[Iterator[Item]]:
+    t_min, t_max = window
+
+    def bad_row(err: RecordingError) -> None:
+        summary.note(f"skipped: {err}")
+
+    def inside(t: float) -> bool:
+        return (t_min is None or t >= t_min) and (t_max is None or t <= t_max)
+
+    def scans() -> Iterator[Item]:
+        for scan in reader.iter_scans(bad_row, t_min, t_max):
+            ns = fm.to_ns(scan.t)
+            yield ns, 3, f"/scan/{scan.scanner}", fm.laser_scan(scan, ns)
+
+    def imu() -> Iterator[Item]:
+        for sample in reader.iter_imu(bad_row, t_min, t_max):
+            ns = fm.to_ns(sample.t)
+            yield ns, 2, "/imu", fm.imu_json(sample, ns)
+
+    def poses(rows: Iterable[RecordedPose]) -> Iterator[Item]:
+        for pose in rows:
+            ns = fm.to_ns(pose.t)
+            transform, pose_message = fm.pose_messages(ns, pose.position, pose.rpy)
+            yield ns, 1, "/tf", transform
+            yield ns, 1, "/pose", pose_message
+            yield ns, 1, "/status", fm.status_json(pose, ns)
+
+    def truth() -> Iterator[Item]:
+        track = reader.truth()
+        if track is None:
+            return
+        for t, position, rpy in zip(track.t, track.position, track.rpy):
+            if inside(float(t)):
+                ns = fm.to_ns(float(t))
+                yield ns, 4, "/truth", fm.pose_in_level(ns, position, rpy)
+
+    def events() -> Iterator[Item]:
+        for event in reader.events(bad_row, t_min, t_max):
+            ns = fm.to_ns(event.t)
+            yield ns, 5, "/events", fm.event_json(event, ns)
+
+    def static_tf() -> Iterator[Item]:
+        if summary.t_start is None or summary.t_end is None:
+            return
+        sensors = {**reader.rig.scanners, **reader.rig.imus}
+        k = 0
+        while True:
+            t = summary.t_start + k * STATIC_TF_PERIOD_S
+            if t > summary.t_end and k > 0:
+                return
+            ns = fm.to_ns(t)
+            for name, mount in sensors.items():
+                yield ns, 0, "/tf", fm.body_to_sensor(ns, name, mount)
+            k += 1
+
+    def landmarks(scenes: list) -> Iterator[Item]:
+        for t, scanner, views, rpy_used, normal, rate in scenes:
+            if inside(t):
+                ns = fm.to_ns(t)
+                lifetime = 2.0 / rate
+                yield (
+                    ns,
+                    6,
+                    "/landmarks",
+                    fm.landmarks_update(ns, scanner, views, rpy_used, normal, lifetime),
+                )
+
+    has_poses = reader.count("poses") > 0
+    out = [
+        _guard("laser_scans", scans(), summary),
+        _guard("imu_samples", imu(), summary),
+        _guard("truth", truth(), summary),
+        _guard("events", events(), summary),
+        _guard("rig", static_tf(), summary),
+    ]
+    if has_poses:
+        summary.pose_source = "recording"
+        out.append(_guard("poses", poses(reader.iter_poses(bad_row, t_min, t_max)), summary))
+    elif rerun is not None and rerun.poses:
+        summary.pose_source = "re-run"
+        out.append(_guard("poses", poses(p for p in rerun.poses if inside(p.t)), summary))
+    if rerun is not None:
+        out.append(_guard("landmarks", landmarks(rerun.scenes), summary))
+    return out
+
+
+def _guard(table: str, items: Iterator[Item], summary: ExportSummary) -> Iterator[Item]:
+    """End a stream, not the export, when its table stops being readable."""
+    last: int | None = None
+    try:
+        for item in items:
+            last = item[0]
+            yield item
+    except RecordingError as err:
+        after = "" if last is None else f" after t = {last / 1e9:.3f} s"
+        summary.note(f"{table}: stopped reading{after}: {err}", rows=0)
+
+
+# -- writing -------------------------------------------------------------------------------
+_TYPED_CHANNELS: dict[str, Callable[..., Any]] = {
+    "/pose": PoseInFrameChannel,
+    "/truth": PoseInFrameChannel,
+    "/tf": FrameTransformChannel,
+    "/landmarks": SceneUpdateChannel,
+}
+_JSON_SCHEMAS = {
+    "/imu": (fm.IMU_SCHEMA_NAME, fm.IMU_SCHEMA),
+    "/status": (fm.STATUS_SCHEMA_NAME, fm.STATUS_SCHEMA),
+    "/events": (fm.EVENT_SCHEMA_NAME, fm.EVENT_SCHEMA),
+}
+_COMPRESSION = {"lz4": MCAPCompression.Lz4, "zstd": MCAPCompression.Zstd, "none": None}
+
+
+def _write(
+    path: Path,
+    streams: list[Iterator[Item]],
+    reader: RecordingReader,
+    summary: ExportSummary,
+    compression: str,
+    recording: str | Path,
+) -> None:
+    if compression not in _COMPRESSION:
+        raise ValueError(
+            f"compression must be one of {', '.join(_COMPRESSION)}, got {compression!r}"
+        )
+    context = foxglove.Context()
+    options = MCAPWriteOptions(compression=_COMPRESSION[compression], profile="")
+    writer = foxglove.open_mcap(path, allow_overwrite=True, context=context, writer_options=options)
+    channels: dict[str, Any] = {}
+    counts = summary.messages
+
+    def channel(topic: str) -> Any:
+        if topic in _JSON_SCHEMAS:
+            name, schema = _JSON_SCHEMAS[topic]
+            return foxglove.Channel(
+                topic,
+                schema=foxglove.Schema(
+                    name=name, encoding="jsonschema", data=json.dumps(schema).encode()
+                ),
+                message_encoding="json",
+                context=context,
+            )
+        factory = LaserScanChannel if topic.startswith("/scan/") else _TYPED_CHANNELS[topic]
+        return factory(topic, context=context)
+
+    with writer:
+        writer.write_metadata("lru-recording", _metadata(reader, recording, summary))
+        for ns, _, topic, message in heapq.merge(*streams, key=lambda item: item[:2]):
+            if ns < 0:
+                summary.note(f"skipped: a {topic} message at t = {ns / 1e9:.6f} s (before zero)")
+                continue
+            ch = channels.get(topic)
+            if ch is None:
+                ch = channels[topic] = channel(topic)
+                counts[topic] = 0
+            if isinstance(message, dict):
+                ch.log(fm.encode_json(message), log_time=ns)
+            else:
+                ch.log(message, log_time=ns)
+            counts[topic] += 1
+
+
+def _metadata(reader: RecordingReader, recording: str | Path, summary: ExportSummary) -> dict:
+    rig: Rig = reader.rig
+    meta = {
+        "source": str(recording),
+        "format": f"{reader.meta.get('format')} v{reader.meta.get('version')}",
+        "clock": "log times are the recording's clock (monotonic s) in ns",
+        "rig": rig.to_json(),
+    }
+    for key in ("created_utc", "scenario", "name", "note"):
+        if key in reader.meta:
+            meta[key] = str(reader.meta[key])
+    if summary.t_start is not None:
+        meta["window_s"] = f"{summary.t_start:.9f} {summary.t_end:.9f}"
+    return meta
