@@ -77,6 +77,20 @@ def rpy_to_quaternion(rpy: ArrayLike) -> tuple[float, float, float, float]:
     )
 
 
+def rpy_to_quaternions(rpy: ArrayLike) -> NDArray[np.float64]:
+    """Vectorised :func:`rpy_to_quaternion`: (N, 3) rad → (N, 4) x, y, z, w."""
+    half = 0.5 * np.asarray(rpy, dtype=float).reshape(-1, 3)
+    (cr, cp, cy), (sr, sp, sy) = np.cos(half).T, np.sin(half).T
+    return np.column_stack(
+        (
+            sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy,
+            cr * cp * cy + sr * sp * sy,
+        )
+    )
+
+
 def _quaternion(rpy: ArrayLike) -> Quaternion:
     x, y, z, w = rpy_to_quaternion(rpy)
     return Quaternion(x=x, y=y, z=z, w=w)
@@ -131,9 +145,17 @@ def pose_messages(
     ns: int, position: ArrayLike, rpy: ArrayLike
 ) -> tuple[FrameTransform, PoseInFrame]:
     """The ``level → body`` transform and the ``PoseInFrame`` of one output pose."""
+    return pose_messages_q(ns, np.asarray(position, float).tolist(), rpy_to_quaternion(rpy))
+
+
+def pose_messages_q(
+    ns: int, position: Sequence[float], quaternion: Sequence[float]
+) -> tuple[FrameTransform, PoseInFrame]:
+    """:func:`pose_messages` from the position (m) and the quaternion (x, y, z, w) of R_LB."""
     stamp = timestamp(ns)
-    translation = _vector(position)
-    rotation = _quaternion(rpy)
+    translation = Vector3(x=position[0], y=position[1], z=position[2])
+    qx, qy, qz, qw = quaternion
+    rotation = Quaternion(x=qx, y=qy, z=qz, w=qw)
     return (
         FrameTransform(
             timestamp=stamp,
@@ -252,8 +274,10 @@ STATUS_SCHEMA: dict[str, Any] = {
 def status_json(pose: RecordedPose, ns: int) -> dict[str, Any]:
     sigma = covariance = None
     if pose.covariance is not None:
-        sigma = _named(POSE_AXES, np.sqrt(np.clip(np.diag(pose.covariance), 0.0, None)))
         covariance = pose.covariance.ravel()
+        # max() keeps NaN (written as null) and clips round-off below zero.
+        variances = covariance[::7].tolist()
+        sigma = {axis: math.sqrt(max(v, 0.0)) for axis, v in zip(POSE_AXES, variances)}
     return {
         "timestamp": json_timestamp(ns),
         "status": pose.status,

@@ -38,6 +38,7 @@ from pathlib import Path
 from typing import Any
 
 import foxglove
+import numpy as np
 from foxglove.channels import (
     FrameTransformChannel,
     LaserScanChannel,
@@ -231,21 +232,30 @@ def _streams(
             yield ns, 2, "/imu", fm.imu_json(sample, ns)
 
     def poses(rows: Iterable[RecordedPose]) -> Iterator[Item]:
-        for pose in rows:
-            ns = fm.to_ns(pose.t)
-            transform, pose_message = fm.pose_messages(ns, pose.position, pose.rpy)
-            yield ns, 1, "/tf", transform
-            yield ns, 1, "/pose", pose_message
-            yield ns, 1, "/status", fm.status_json(pose, ns)
+        for batch in _batched(rows, 256):  # quaternions a batch at a time, in numpy
+            positions = np.array([p.position for p in batch]).tolist()
+            quaternions = fm.rpy_to_quaternions([p.rpy for p in batch]).tolist()
+            for pose, position, quaternion in zip(batch, positions, quaternions):
+                ns = fm.to_ns(pose.t)
+                transform, pose_message = fm.pose_messages_q(ns, position, quaternion)
+                yield ns, 1, "/tf", transform
+                yield ns, 1, "/pose", pose_message
+                yield ns, 1, "/status", fm.status_json(pose, ns)
 
     def truth() -> Iterator[Item]:
         track = reader.truth()
         if track is None:
             return
-        for t, position, rpy in zip(track.t, track.position, track.rpy):
-            if inside(float(t)):
-                ns = fm.to_ns(float(t))
-                yield ns, 4, "/truth", fm.pose_in_level(ns, position, rpy)
+        keep = np.ones(track.t.shape, dtype=bool)
+        if t_min is not None:
+            keep &= track.t >= t_min
+        if t_max is not None:
+            keep &= track.t <= t_max
+        times = np.round(track.t[keep] * 1e9).astype(np.int64).tolist()
+        positions = track.position[keep].tolist()
+        quaternions = fm.rpy_to_quaternions(track.rpy[keep]).tolist()
+        for ns, position, quaternion in zip(times, positions, quaternions):
+            yield ns, 4, "/truth", fm.pose_messages_q(ns, position, quaternion)[1]
 
     def events() -> Iterator[Item]:
         for event in reader.events(bad_row, t_min, t_max):
@@ -295,6 +305,23 @@ def _streams(
     if rerun is not None:
         out.append(_guard("landmarks", landmarks(rerun.scenes), summary))
     return out
+
+
+def _batched(rows: Iterable[Any], size: int) -> Iterator[list[Any]]:
+    """Lists of up to ``size`` rows; rows read before an error are still handed on."""
+    batch: list[Any] = []
+    try:
+        for row in rows:
+            batch.append(row)
+            if len(batch) == size:
+                yield batch
+                batch = []
+    except RecordingError:
+        if batch:
+            yield batch
+        raise
+    if batch:
+        yield batch
 
 
 def _guard(table: str, items: Iterator[Item], summary: ExportSummary) -> Iterator[Item]:

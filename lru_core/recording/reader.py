@@ -437,19 +437,19 @@ class RecordingReader:
 
     def _decode_imu(self, row_id: int, t: Any, imu: Any, *values: Any) -> ImuSample:
         table = "imu_samples"
-        if any(v is None for v in values[:6]):
+        if None in values[:6]:
             raise RecordingError(f"{self.path}: imu_samples row {row_id} lacks accel/gyro")
         numbers = self._numbers(table, row_id, _IMU_NUMBERS, (t, *values[:6]))
+        motion = np.array(numbers[1:7], dtype=float)
         euler = values[6:]
-        if any(v is None for v in euler):
-            euler_rad = None
-        else:
-            euler_rad = np.radians(self._numbers(table, row_id, _IMU_NUMBERS[7:], euler))
+        euler_rad = None
+        if None not in euler:
+            euler_rad = np.radians(np.array(self._numbers(table, row_id, _IMU_NUMBERS[7:], euler)))
         return ImuSample(
             t=float(numbers[0]),
-            imu=self._text(table, row_id, "imu", imu),
-            accel=np.array(numbers[1:4], dtype=float),
-            gyro=np.array(numbers[4:7], dtype=float),
+            imu=imu if type(imu) is str else self._text(table, row_id, "imu", imu),
+            accel=motion[:3],
+            gyro=motion[3:],
             euler=euler_rad,
         )
 
@@ -458,7 +458,7 @@ class RecordingReader:
         *_, vx, vy, vz, status, covariance = values
         t, x, y, z, roll, pitch, yaw = self._numbers(table, row_id, _POSE_NUMBERS, values[:7])
         velocity = None
-        if not any(v is None for v in (vx, vy, vz)):
+        if None not in (vx, vy, vz):
             speeds = self._numbers(table, row_id, _POSE_NUMBERS[7:], (vx, vy, vz))
             velocity = np.array(speeds, dtype=float)
         cov = None
@@ -484,7 +484,7 @@ class RecordingReader:
     ) -> tuple | list:
         """``values`` when all are numbers (the common case, checked cheaply), else the error
         naming the first column that is not."""
-        if all(type(v) in _NUMBER_TYPES for v in values):
+        if _NUMBER_TYPES.issuperset(map(type, values)):
             return values
         return [self._number(table, row_id, c, v) for c, v in zip(columns, values)]
 
