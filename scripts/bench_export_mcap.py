@@ -104,7 +104,7 @@ def _measure(label: str, path: Path, out: Path, repeat: int) -> float:
         f"{factor:.0f}x real time (target > {TARGET_X:.0f}x: "
         f"{'met' if factor > TARGET_X else 'NOT met'})\n"
         f"  CPU time of the export (all threads) median {cpu:.3f} s: "
-        f"{summary.data_duration_s / cpu:.0f}x real time per CPU second (what an idle core gives)\n"
+        f"{summary.data_duration_s / cpu:.0f}x real time per CPU second\n"
         f"  peer (read the same rows, write nothing) median {peer:.3f} s: "
         f"export / read = {wall / peer:.2f}"
     )

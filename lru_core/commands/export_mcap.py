@@ -69,10 +69,12 @@ def run(args: argparse.Namespace) -> int:
         f"{summary.wall_time_s:.2f} s ({summary.real_time_factor:.3g}x real time); "
         f"poses from {summary.pose_source} -> {args.out}"
     )
+    for note in summary.notes:
+        print(f"note: {note}")
     if summary.problems:
         print(
-            f"lru export-mcap: exported what was readable; {summary.skipped_rows} bad row(s) "
-            "skipped; left out:",
+            f"lru export-mcap: exported what was readable; {summary.problem_count} problem(s), "
+            "left out:",
             file=sys.stderr,
         )
         for problem in summary.problems:

@@ -70,8 +70,10 @@ class ExportSummary:
     """Messages written per topic."""
     problems: list[str] = field(default_factory=list)
     """What was skipped and why, first :data:`MAX_LISTED_PROBLEMS` in full."""
-    skipped_rows: int = 0
-    """Rows that could not be decoded (or had a time before the clock's zero)."""
+    notes: list[str] = field(default_factory=list)
+    """What a user should know that is not a defect of the file (e.g. nothing detected)."""
+    problem_count: int = 0
+    """Problems met (bad rows, unreadable row ranges, tables that stopped), listed or not."""
     pose_source: str = "none"
     """Where /pose, /tf and /status came from: "recording", "re-run" or "none"."""
     t_start: float | None = None
@@ -89,8 +91,8 @@ class ExportSummary:
     def real_time_factor(self) -> float:
         return self.data_duration_s / self.wall_time_s if self.wall_time_s > 0 else float("inf")
 
-    def note(self, problem: str, rows: int = 1) -> None:
-        self.skipped_rows += rows
+    def note(self, problem: str) -> None:
+        self.problem_count += 1
         if len(self.problems) < MAX_LISTED_PROBLEMS:
             self.problems.append(problem)
         elif len(self.problems) == MAX_LISTED_PROBLEMS:
@@ -126,7 +128,11 @@ def export_mcap(
     out = Path(out)
     summary = ExportSummary(path=out)
     with RecordingReader(recording) as reader:
-        span = reader.time_span()
+        try:
+            span = reader.time_span()
+        except RecordingError as err:
+            span = None  # the window and the rig's transforms need it; the rows do not
+            summary.note(f"time span unreadable, no window and no rig transforms: {err}")
         if span is not None:
             t0 = span[0]
             summary.t_start = span[0] if t_from is None else t0 + t_from
@@ -140,12 +146,20 @@ def export_mcap(
         rerun: _Rerun | None = None
         if detections:
             rerun = _rerun_pipeline(recording, config, summary)
+            if not rerun.scenes:
+                summary.notes.append(
+                    "--detections: the pipeline re-run detected no landmarks (it levels scans "
+                    "with the IMU, so a recording without IMU samples gives none)"
+                )
 
         streams = _streams(reader, summary, window, rerun)
         partial = out.with_name(out.name + ".partial")
         try:
             _write(partial, streams, reader, summary, compression, recording)
             os.replace(partial, out)
+        except OSError as err:
+            partial.unlink(missing_ok=True)
+            raise OSError(f"cannot write {out}: {err.strerror or err}") from None
         except BaseException:
             partial.unlink(missing_ok=True)
             raise
@@ -203,7 +217,7 @@ def _rerun_pipeline(recording: str | Path, config: Any, summary: ExportSummary) 
     try:
         replay(RecordingSource(Path(recording)), cfg.pipeline, on_output=collect)
     except RecordingError as err:
-        summary.note(f"landmarks: the pipeline re-run stopped early: {err}", rows=0)
+        summary.note(f"landmarks: the pipeline re-run stopped early: {err}")
     return rerun
 
 
@@ -243,7 +257,7 @@ def _streams(
                 yield ns, 1, "/status", fm.status_json(pose, ns)
 
     def truth() -> Iterator[Item]:
-        track = reader.truth()
+        track = reader.truth(bad_row)
         if track is None:
             return
         keep = np.ones(track.t.shape, dtype=bool)
@@ -288,7 +302,10 @@ def _streams(
                     fm.landmarks_update(ns, scanner, views, rpy_used, normal, lifetime),
                 )
 
-    has_poses = reader.count("poses") > 0
+    try:
+        has_poses = reader.count("poses") > 0
+    except RecordingError:
+        has_poses = "poses" in reader.tables  # damaged: read what there is
     out = [
         _guard("laser_scans", scans(), summary),
         _guard("imu_samples", imu(), summary),
@@ -333,7 +350,7 @@ def _guard(table: str, items: Iterator[Item], summary: ExportSummary) -> Iterato
             yield item
     except RecordingError as err:
         after = "" if last is None else f" after t = {last / 1e9:.3f} s"
-        summary.note(f"{table}: stopped reading{after}: {err}", rows=0)
+        summary.note(f"{table}: stopped reading{after}: {err}")
 
 
 # -- writing -------------------------------------------------------------------------------

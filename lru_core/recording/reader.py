@@ -182,6 +182,7 @@ class RecordingReader:
             ("t", "scanner", "start_angle_deg", "step_deg", "scan_rate_hz", "ranges", "rssi"),
             t_min=t_min,
             t_max=t_max,
+            on_bad_row=on_bad_row,
         )
         for row_id, *values in rows:
             try:
@@ -197,7 +198,8 @@ class RecordingReader:
     ) -> Iterator[ImuSample]:
         """IMU samples in time order (those with ``t_min <= t <= t_max`` when given)."""
         columns = ("t", "imu", "ax", "ay", "az", "gx", "gy", "gz", "roll", "pitch", "yaw")
-        for row_id, *values in self._select("imu_samples", columns, t_min=t_min, t_max=t_max):
+        rows = self._select("imu_samples", columns, t_min=t_min, t_max=t_max, on_bad_row=on_bad_row)
+        for row_id, *values in rows:
             try:
                 yield self._decode_imu(row_id, *values)
             except RecordingError as err:
@@ -211,8 +213,8 @@ class RecordingReader:
             yield sample
 
     # -- tracks --------------------------------------------------------------------------
-    def truth(self) -> TruthTrack | None:
-        return self._track("truth")
+    def truth(self, on_bad_row: BadRowHandler | None = None) -> TruthTrack | None:
+        return self._track("truth", on_bad_row)
 
     def poses(self) -> TruthTrack | None:
         return self._track("poses")
@@ -229,7 +231,10 @@ class RecordingReader:
         known = ("t", "x", "y", "z", "roll", "pitch", "yaw", "vx", "vy", "vz", "status",
                  "covariance")
         extra = tuple(c for c in self.columns["poses"] if c not in known and c != "id")
-        for row_id, *values in self._select("poses", known + extra, t_min=t_min, t_max=t_max):
+        rows = self._select(
+            "poses", known + extra, t_min=t_min, t_max=t_max, on_bad_row=on_bad_row
+        )
+        for row_id, *values in rows:
             try:
                 extras = dict(zip(extra, values[len(known) :]))
                 yield self._decode_pose(row_id, values[: len(known)], extras)
@@ -247,7 +252,7 @@ class RecordingReader:
             return []
         out = []
         columns = ("t", "utc", "kind", "actor", "message", "data")
-        rows = self._select("events", columns, t_min=t_min, t_max=t_max)
+        rows = self._select("events", columns, t_min=t_min, t_max=t_max, on_bad_row=on_bad_row)
         for row_id, t, utc, kind, actor, message, data in rows:
             try:
                 out.append(
@@ -272,7 +277,8 @@ class RecordingReader:
         where = "" if source is None else "source = ?"
         params = () if source is None else (source,)
         for row_id, t, src, data in self._select(
-            "raw_telegrams", ("t", "source", "data"), where=where, params=params
+            "raw_telegrams", ("t", "source", "data"), where=where, params=params,
+            on_bad_row=on_bad_row,
         ):
             try:
                 yield (
@@ -319,8 +325,13 @@ class RecordingReader:
         params: tuple = (),
         t_min: float | None = None,
         t_max: float | None = None,
+        on_bad_row: BadRowHandler | None = None,
     ) -> Iterator[tuple]:
-        """``rowid``, then ``columns`` of ``table`` in time order; absent optional ones NULL."""
+        """``rowid``, then ``columns`` of ``table`` in time order; absent optional ones NULL.
+
+        ``columns`` start with ``t``. With ``on_bad_row``, unreadable pages do not end the
+        table: see :meth:`_read_around_damage`.
+        """
         self._check_columns(table)
         have = set(self.columns[table])
         exprs = ", ".join(f'"{c}"' if c in have else f"NULL AS {c}" for c in columns)
@@ -332,7 +343,106 @@ class RecordingReader:
             conditions.append("t <= ?")
             params = (*params, float(t_max))
         clause = f" WHERE {' AND '.join(conditions)}" if conditions else ""
-        return self._query(f"SELECT rowid, {exprs} FROM {table}{clause} ORDER BY t, rowid", params)
+        select = f"SELECT rowid, {exprs} FROM {table}"
+        ordered = self._query(f"{select}{clause} ORDER BY t, rowid", params)
+        if on_bad_row is None:
+            return ordered
+        return self._read_around_damage(table, ordered, select, conditions, params, on_bad_row)
+
+    def _read_around_damage(
+        self,
+        table: str,
+        ordered: Iterator[tuple],
+        select: str,
+        conditions: list[str],
+        params: tuple,
+        on_bad_row: BadRowHandler,
+    ) -> Iterator[tuple]:
+        """Rows in time order; when a page cannot be read, the rest of the table in file
+        order, stepping over the unreadable rows and re-sorting in a window of
+        :data:`REORDER_WINDOW` rows (the writer appends in time order, nearly)."""
+        handed: tuple[float, int] | None = None  # (t, rowid) of the last row handed on
+        untimed: set[int] = set()  # rows handed on whose t is not a number
+        try:
+            for row in ordered:
+                if type(row[1]) in _NUMBER_TYPES:
+                    handed = (row[1], row[0])
+                else:
+                    untimed.add(row[0])
+                yield row
+            return
+        except RecordingError as err:
+            on_bad_row(RecordingError(f"{err} (in {table}; reading on around the damage)"))
+        before_damage = handed
+        sql = f"{select} WHERE {' AND '.join(['rowid > ?', *conditions])} ORDER BY rowid"
+        window: list[tuple[float, int, tuple]] = []
+        after = 0  # rowid of the last row read in file order (the writer's start at 1)
+
+        def release(key_row: tuple[float, int, tuple]) -> tuple | None:
+            nonlocal handed
+            key = key_row[:2]
+            if handed is not None and key < handed:
+                on_bad_row(
+                    RecordingError(
+                        f"{self.path}: {table} row {key[1]} is out of time order beyond the "
+                        f"{REORDER_WINDOW}-row window after the damage, skipped"
+                    )
+                )
+                return None
+            handed = key
+            return key_row[2]
+
+        while True:
+            try:
+                for row in self._query(sql, (after, *params), batch=1):
+                    after = row[0]
+                    if type(row[1]) not in _NUMBER_TYPES:
+                        if row[0] not in untimed:
+                            yield row  # the decoder names the bad value
+                        continue
+                    if before_damage is not None and (row[1], row[0]) <= before_damage:
+                        continue  # handed on before the damage
+                    heapq.heappush(window, (row[1], row[0], row))
+                    if len(window) > REORDER_WINDOW:
+                        out = release(heapq.heappop(window))
+                        if out is not None:
+                            yield out
+                break
+            except RecordingError:
+                resumed = self._skip_damage(sql, after, params)
+                if resumed is None:
+                    on_bad_row(
+                        RecordingError(
+                            f"{self.path}: {table} rows after rowid {after} are unreadable, "
+                            "skipped"
+                        )
+                    )
+                    break
+                on_bad_row(
+                    RecordingError(
+                        f"{self.path}: {table} rows with rowid {after + 1} to {resumed} are "
+                        "unreadable, skipped"
+                    )
+                )
+                after = resumed
+        while window:
+            out = release(heapq.heappop(window))
+            if out is not None:
+                yield out
+
+    def _skip_damage(self, sql: str, after: int, params: tuple) -> int | None:
+        """The rowid to read on after from, past the unreadable rows after ``after`` (probing
+        ever further), or None when nothing further can be read."""
+        step = 1
+        for _ in range(62):  # rowids are 64-bit
+            start = after + step
+            try:
+                if self._db.execute(sql, (start, *params)).fetchone() is None:
+                    return None  # nothing readable beyond the damage
+                return start
+            except sqlite3.DatabaseError:
+                step *= 2
+        return None
 
     def _bad_row(self, err: RecordingError, on_bad_row: BadRowHandler | None) -> None:
         if on_bad_row is None:
@@ -362,11 +472,11 @@ class RecordingReader:
             f"{self.path}: {table} row {row_id} has {column} = {_show(value)}, expected a blob"
         )
 
-    def _track(self, table: str) -> TruthTrack | None:
+    def _track(self, table: str, on_bad_row: BadRowHandler | None = None) -> TruthTrack | None:
         if table not in self.tables:
             return None
         columns = ("t", "x", "y", "z", "roll", "pitch", "yaw")
-        rows = list(self._select(table, columns))
+        rows = list(self._select(table, columns, on_bad_row=on_bad_row))
         if not rows:
             return None
         try:
@@ -381,14 +491,15 @@ class RecordingReader:
     def _count(self, table: str) -> int:
         return int(next(iter(self._query(f'SELECT COUNT(*) FROM "{table}"')))[0])
 
-    def _query(self, sql: str, params: tuple = ()) -> Iterator[tuple]:
+    def _query(self, sql: str, params: tuple = (), batch: int = 512) -> Iterator[tuple]:
+        """Rows of ``sql``; ``batch`` 1 where a failure must not take the rows before it."""
         try:
             cursor = self._db.execute(sql, params)
             while True:
-                batch = cursor.fetchmany(512)
-                if not batch:
+                rows = cursor.fetchmany(batch)
+                if not rows:
                     return
-                yield from batch
+                yield from rows
         except sqlite3.DatabaseError as err:
             raise RecordingError(f"{self.path} is corrupt or unreadable: {err}") from None
 
@@ -490,6 +601,8 @@ class RecordingReader:
 
 
 _NUMBER_TYPES = frozenset((float, int))
+REORDER_WINDOW = 256
+"""Rows re-sorted by time when a damaged table is read on in file order."""
 _IMU_NUMBERS = ("t", "ax", "ay", "az", "gx", "gy", "gz", "roll", "pitch", "yaw")
 _POSE_NUMBERS = ("t", "x", "y", "z", "roll", "pitch", "yaw", "vx", "vy", "vz")
 

@@ -170,3 +170,39 @@ def test_poses_extra_columns_pass_through(tmp_path):
     assert pose.status == "OK" and pose.extra == {"axes": {"z": "DEGRADED", "x": "OK"}}
     np.testing.assert_allclose(pose.covariance, np.eye(6) * 1e-4)
     np.testing.assert_allclose(np.rad2deg(pose.rpy), [1.0, 2.0, 3.0])
+
+
+def test_unreadable_pages_are_read_around_when_asked(tmp_path):
+    """One overwritten leaf page of laser_scans: without a handler the read fails naming the
+    file; with one, every other scan comes back, in time order and byte-identical."""
+    path = tmp_path / "damaged.sqlite"
+    _old_recording(path, scans=60, imu=0).close()
+    db = sqlite3.connect(path)
+    intact = dict(db.execute("SELECT t, ranges FROM laser_scans"))
+    try:
+        leaves = [
+            page
+            for (page,) in db.execute(
+                "SELECT pageno FROM dbstat WHERE name = 'laser_scans' AND pagetype = 'leaf' "
+                "ORDER BY pageno"
+            )
+        ]
+        page_size = db.execute("PRAGMA page_size").fetchone()[0]
+    except sqlite3.OperationalError:
+        pytest.skip("this SQLite has no dbstat table")
+    finally:
+        db.close()
+    data = bytearray(path.read_bytes())
+    victim = leaves[len(leaves) // 2]
+    data[(victim - 1) * page_size : victim * page_size] = b"\x5a" * page_size
+    path.write_bytes(bytes(data))
+    with RecordingReader(path) as reader:
+        with pytest.raises(RecordingError, match="corrupt or unreadable"):
+            list(reader.iter_scans())
+        problems: list[RecordingError] = []
+        scans = list(reader.iter_scans(on_bad_row=problems.append))
+    assert len(intact) - 4 <= len(scans) < len(intact)
+    assert [s.t for s in scans] == sorted(s.t for s in scans)
+    for scan in scans:
+        assert scan.ranges.astype("<f4").tobytes() == intact[scan.t]
+    assert any("unreadable, skipped" in str(p) for p in problems)

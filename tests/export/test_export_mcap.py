@@ -353,7 +353,7 @@ def test_damaged_rows_are_skipped_and_named(tmp_path):
     out = tmp_path / "bad.mcap"
     summary = export_mcap(path, out)
     topics = read_mcap(out)
-    assert summary.skipped_rows == 3
+    assert summary.problem_count == len(summary.problems) == 3
     text = "\n".join(summary.problems)
     assert "laser_scans row 3" in text and "imu_samples row 10" in text and "poses row 5" in text
     assert len(topics["/scan/horizontal"]) + len(topics["/scan/vertical"]) == 49
@@ -361,7 +361,14 @@ def test_damaged_rows_are_skipped_and_named(tmp_path):
 
 
 def test_corrupt_pages_export_what_is_readable(tmp_path, capsys):
+    """A run of overwritten pages mid-file: the scans on the other pages are still exported,
+    each one byte-identical to the undamaged recording and in time order; the command says
+    which rows it could not read."""
     path = _write_recording(tmp_path / "cut.sqlite", duration_s=2.0)
+    intact = {
+        round(t, 9): ranges
+        for t, ranges in _rows(path, "SELECT t, ranges FROM laser_scans ORDER BY t")
+    }
     data = bytearray(path.read_bytes())
     pages = len(data) // 4096
     for page in range(pages * 2 // 5, pages // 2):  # a run of pages overwritten, mid-file
@@ -370,9 +377,16 @@ def test_corrupt_pages_export_what_is_readable(tmp_path, capsys):
     out = tmp_path / "cut.mcap"
     assert main(["export-mcap", str(path), "--out", str(out)]) == 0
     err = capsys.readouterr().err
-    assert "exported what was readable" in err and "stopped reading" in err
+    assert "exported what was readable" in err and "unreadable, skipped" in err
     topics = read_mcap(out)
-    assert sum(len(v) for v in topics.values()) > 0  # a valid file with what could be read
+    scans = topics["/scan/horizontal"] + topics["/scan/vertical"]
+    assert len(intact) // 2 < len(scans) < len(intact)  # most, not all, scans survived
+    for ns, msg in scans:
+        assert np.asarray(msg.ranges, dtype="<f4").tobytes() == intact[round(ns / 1e9, 9)]
+    for msgs in topics.values():
+        times = [ns for ns, _ in msgs]
+        assert times == sorted(times)
+    assert len(topics["/imu"]) > 0 and len(topics["/pose"]) > 0
 
 
 def test_not_a_recording_is_a_clear_error(tmp_path, capsys):
