@@ -199,6 +199,7 @@ def _rerun_pipeline(recording: str | Path, config: Any, summary: ExportSummary) 
                     velocity=p.velocity,
                     status=p.status.value,
                     covariance=p.covariance,
+                    extra=_axis_flags(p),
                 )
             )
         res = output.scan_result
@@ -219,6 +220,20 @@ def _rerun_pipeline(recording: str | Path, config: Any, summary: ExportSummary) 
     except RecordingError as err:
         summary.note(f"landmarks: the pipeline re-run stopped early: {err}")
     return rerun
+
+
+def _axis_flags(pose: Any) -> dict[str, Any]:
+    """Per-axis status and whether each axis was measured, as the JSON telegram's ``axes``
+    object, for a pipeline that reports them (``Pose.axes()``); empty otherwise."""
+    axes = getattr(pose, "axes", None)
+    if not callable(axes):
+        return {}
+    return {
+        "axes": {
+            name: {"status": getattr(status, "value", status), "measured": bool(measured)}
+            for name, (status, measured) in axes().items()
+        }
+    }
 
 
 def _streams(

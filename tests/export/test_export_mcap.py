@@ -509,3 +509,23 @@ def test_detections_rerun_adds_landmarks_and_poses(tmp_path):
             assert abs(_axis(cyl.pose.orientation) @ normal) > np.cos(np.deg2rad(10.0))
             assert 4.0 < cyl.pose.position.x < 25.0
     assert lines > 0 and cylinders > 0
+
+
+@pytest.mark.skipif(not hasattr(Pose, "axes"), reason="per-axis status (issue 11) not merged")
+def test_rerun_poses_carry_the_per_axis_flags():
+    from lru_core.export.mcap_export import _axis_flags
+    from lru_core.types import PoseAxis
+
+    pose = Pose(
+        t=0.0,
+        position=np.zeros(3),
+        rpy=np.zeros(3),
+        velocity=np.zeros(3),
+        angular_rate=np.zeros(3),
+        covariance=np.eye(6),
+        status=PoseStatus.OK,
+        unmeasured=frozenset({int(PoseAxis.Z)}),
+    )
+    axes = _axis_flags(pose)["axes"]
+    assert axes["z"] == {"status": "DEGRADED", "measured": False}
+    assert axes["x"] == {"status": "OK", "measured": True}
