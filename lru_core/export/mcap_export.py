@@ -22,8 +22,9 @@ encoded as protobuf in compiled code (about 10× faster than JSON-encoding a 114
 Python, which alone would cap the export near real time × 12), and its MCAP writer is the
 reference one. Readers need nothing of ours: every schema is in the file.
 
-A damaged recording exports what is readable: a bad row is skipped, a table that stops being
-readable ends its topic there, and :class:`ExportSummary` lists what was left out.
+A damaged recording exports what is readable: a bad row is skipped, unreadable pages are
+read around (:class:`lru_core.recording.RecordingReader` with ``on_bad_row``), a stream that
+still fails ends there, and :class:`ExportSummary` lists what was left out.
 """
 
 from __future__ import annotations
@@ -122,7 +123,9 @@ def export_mcap(
         compression: "lz4", "zstd" or "none" for the MCAP chunks.
 
     Raises:
-        RecordingError: The file is not a readable recording at all (nothing to export).
+        RecordingError: The file is not a readable recording at all (nothing to export), or
+            the window is empty by construction (``t_to < t_from``).
+        OSError: ``out`` cannot be written (the message names it).
     """
     started = time.perf_counter()
     out = Path(out)
