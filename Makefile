@@ -7,10 +7,13 @@ STAMP := $(VENV)/.installed
 
 .PHONY: run test setup browser bench evaluate clean
 
+# Setup also compiles the numba kernels into their on-disk cache, so that the user's first
+# command (e.g. `lru simulate`) does not spend ~15 s compiling them.
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[test]'
+	$(BIN)/python scripts/prime_numba_cache.py
 	touch $(STAMP)
 
 setup: $(STAMP)
