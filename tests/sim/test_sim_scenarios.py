@@ -25,13 +25,14 @@ from lru_core.types import ImuSample, LaserScan
 
 SHIPPED = [
     "default", "thesis_sines", "jonswap", "person", "occlusion", "crane", "seapath",
+    "wind_turbine",
     *(f"sled_{m}" for m in ("ss1", "s1", "ss2", "s2", "ss3", "s3", "ss4", "s4")),
 ]
 
 
 def test_everything_promised_is_shipped():
     assert set(SHIPPED) <= set(available_scenarios())
-    assert {"thesis_sim", "thesis_test", "jacket"} <= set(available_platforms())
+    assert {"thesis_sim", "thesis_test", "jacket", "wind_turbine"} <= set(available_platforms())
 
 
 def _points_in_box(scan: LaserScan, rpy_at_scan) -> int:
