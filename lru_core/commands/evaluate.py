@@ -26,6 +26,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--error-patterns", type=int, default=0, metavar="N",
         help="also run each case (ours) with N other systematic range-error patterns",
     )
+    parser.add_argument(
+        "--population", type=int, default=0, metavar="N",
+        help="instead of the cases: N random platforms (lru_core.sim.population, seeded by "
+        "--seed) in each sea, our configuration; report the distribution and the worst",
+    )
+    parser.add_argument(
+        "--seas", type=int, default=2, choices=(1, 2), help="seas per platform (--population)"
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -34,6 +42,7 @@ def run(args: argparse.Namespace) -> int:
     from ..evaluation.report import (
         box_plots,
         markdown_report,
+        normalised_table,
         pattern_table,
         results_table,
         timing_summary,
@@ -55,6 +64,11 @@ def run(args: argparse.Namespace) -> int:
             print(f"lru evaluate: unknown case(s) {unknown}; known: {list(known)}", file=sys.stderr)
             return 2
         cases = tuple(known[w] for w in wanted)
+    if args.population < 0:
+        print("lru evaluate: --population must be >= 0", file=sys.stderr)
+        return 2
+    if args.population:
+        return _run_population(args, configs["ours"])
     if args.error_patterns < 0:
         print("lru evaluate: --error-patterns must be >= 0", file=sys.stderr)
         return 2
@@ -66,6 +80,7 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     print(results_table(results))
+    print(normalised_table(results))
     if variants:
         print(pattern_table(variants))
     for name in configs:
@@ -77,4 +92,38 @@ def run(args: argparse.Namespace) -> int:
         encoding="utf-8",
     )
     print(f"report: {out / 'report.md'}; figures: {', '.join(str(p) for p in figures)}")
+    return 0
+
+
+def _run_population(args: argparse.Namespace, config) -> int:
+    import time
+
+    from ..evaluation.population import (
+        population_summary,
+        run_population,
+        runs_table,
+        write_platform_files,
+    )
+
+    started = time.perf_counter()
+    out = Path(args.out)
+    files = write_platform_files(args.seed, args.population, out / "population", args.duration)
+    runs = run_population(
+        config, args.population, args.seed, args.duration, seas=args.seas, workers=args.workers
+    )
+    summary = population_summary(runs, args.seed, args.duration, files_dir=files)
+    table = runs_table(runs)
+    elapsed = time.perf_counter() - started
+    print(summary)
+    print()
+    print(table)
+    print(f"{len(runs)} runs in {elapsed:.0f} s with {args.workers} worker(s)")
+    command = "lru evaluate " + " ".join(sys.argv[2:]) if len(sys.argv) > 2 else "lru evaluate"
+    report = out / "population.md"
+    report.write_text(
+        f"# LRU evaluation on a random population\n\nCommand: `{command}`\n\n{summary}\n\n"
+        f"Every run:\n\n{table}\n",
+        encoding="utf-8",
+    )
+    print(f"report: {report}")
     return 0

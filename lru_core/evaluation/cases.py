@@ -21,7 +21,7 @@ from ..sim import scenario_path
 from ..sim.lms511 import default_systematic_seed
 from ..sources import InMemorySource
 from ..types import default_rig
-from .metrics import ErrorReport, error_report
+from .metrics import Coverage, ErrorReport, error_report, normalised_coverage
 
 CONFIG_DIR = Path(__file__).resolve().parents[2] / "config"
 THESIS_CONFIG = CONFIG_DIR / "thesis.toml"
@@ -94,6 +94,8 @@ class CaseResult:
     laser_update_ms: np.ndarray = field(repr=False)
     real_time_factor: float
     rejected_updates: int
+    coverage: Coverage | None = None
+    """Normalised-error (|error| / σ) coverage per axis over the same outputs."""
 
 
 def error_pattern_variants(cases: tuple[Case, ...], count: int) -> tuple[Case, ...]:
@@ -118,6 +120,13 @@ def run_case(
     data, path = case.scenario_dict()
     scenario = scenario_from_dict(data, f"scenario {path}", path.parent)
     run = simulate(scenario, duration_s, seed=seed)
+    scored = replay_and_score(run, config, case.name)
+    return CaseResult(case=case, config_name=config_name, **scored)
+
+
+def replay_and_score(run: Any, config: LruConfig, label: str) -> dict[str, Any]:
+    """Replay a simulated run causally and score it against its truth: the
+    :class:`CaseResult` fields other than the case and configuration names."""
     source = InMemorySource(run.rig, list(run.iter_samples()), run.truth)
     rejected = 0
 
@@ -127,17 +136,18 @@ def run_case(
 
     result = replay(source, config.pipeline, on_output=count_rejections)
     if result.reference_t is None:
-        raise RuntimeError(f"case {case.name}: the pipeline never set a reference")
+        raise RuntimeError(f"case {label}: the pipeline never set a reference")
     t, position, rpy = result.arrays()
-    errors = error_report(t, position, rpy, run.truth.rereferenced(result.reference_t))
-    return CaseResult(
-        case=case,
-        config_name=config_name,
-        errors=errors,
-        laser_update_ms=1e3 * np.asarray(result.laser_update_s),
-        real_time_factor=result.real_time_factor,
-        rejected_updates=rejected,
-    )
+    truth = run.truth.rereferenced(result.reference_t)
+    errors = error_report(t, position, rpy, truth)
+    sigma = np.sqrt(np.clip([np.diag(p.covariance) for p in result.poses], 0.0, None))
+    return {
+        "errors": errors,
+        "laser_update_ms": 1e3 * np.asarray(result.laser_update_s),
+        "real_time_factor": result.real_time_factor,
+        "rejected_updates": rejected,
+        "coverage": normalised_coverage(t, position, rpy, sigma, truth),
+    }
 
 
 def _run_job(job: tuple[Case, str, str, float, int]) -> CaseResult:

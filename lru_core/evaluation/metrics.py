@@ -104,3 +104,54 @@ def convergence_time(
     ok = below & (t_next_bad - t >= CONVERGED_HOLD_S)
     hits = np.nonzero(ok)[0]
     return float(t[hits[0]] - t[0]) if hits.size else float("inf")
+
+
+NORMALISED_BOUNDS = (2.0, 3.0)
+COVERAGE_TARGETS = {2.0: 0.95, 3.0: 0.995}
+"""Honest covariance (issue 11): |error| / σ within 2 for ≥ 95 % and within 3 for ≥ 99.5 %
+of the outputs, per axis (a Gaussian gives 95.4 % and 99.7 %)."""
+
+
+@dataclass(frozen=True)
+class Coverage:
+    """Per axis, the fraction of outputs whose normalised error |error| / σ lies within each
+    bound of :data:`NORMALISED_BOUNDS` (σ from the output's own covariance)."""
+
+    within: dict[float, dict[str, float]]
+    """bound → axis → fraction 0…1."""
+    n_samples: int
+
+    def meets_targets(self) -> bool:
+        return all(
+            frac >= COVERAGE_TARGETS[bound]
+            for bound, per_axis in self.within.items()
+            for frac in per_axis.values()
+        )
+
+
+def normalised_coverage(
+    est_t: NDArray[np.float64],
+    est_position: NDArray[np.float64],
+    est_rpy: NDArray[np.float64],
+    est_sigma: NDArray[np.float64],
+    truth: TruthTrack,
+    warmup_s: float = 3.0,
+) -> Coverage:
+    """Coverage of |estimate − truth| / σ over the same outputs as :func:`error_report`;
+    ``est_sigma`` (N, 6) is the square root of the output covariance's diagonal (m, rad).
+    A σ of 0 with a non-zero error counts as outside every bound; an infinite σ inside."""
+    inside = (est_t >= truth.t[0]) & (est_t <= truth.t[-1])
+    est_t, est_sigma = est_t[inside], np.asarray(est_sigma, dtype=float)[inside]
+    pos_err, rpy_err = pose_errors(est_t, est_position[inside], est_rpy[inside], truth)
+    keep = est_t >= est_t[0] + warmup_s
+    err = np.abs(np.concatenate([pos_err, rpy_err], axis=1))[keep]
+    sigma = est_sigma[keep]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        z = np.where(err == 0.0, 0.0, err / sigma)
+    z = np.where(np.isnan(z), np.inf, z)
+    within = {
+        bound: {a: float(np.mean(z[:, i] <= bound)) if z.shape[0] else float("nan")
+                for i, a in enumerate(AXES)}
+        for bound in NORMALISED_BOUNDS
+    }
+    return Coverage(within=within, n_samples=int(keep.sum()))

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from .cases import CaseResult
+from .metrics import AXES
 
 TARGETS = {
     "translation_p95_m": 0.02,
@@ -73,6 +74,29 @@ def results_table(results: list[CaseResult]) -> str:
             f"{100 * r.errors.max_jump_m:.2f} | {conv_s} | "
             f"{np.median(lu):.2f} / {np.percentile(lu, 99):.2f} / {lu.max():.2f} | "
             f"{'met' if meets_targets(r) else 'missed'} |"
+        )
+    return "\n".join(rows)
+
+
+def normalised_table(results: list[CaseResult]) -> str:
+    """Markdown table: per axis, the % of outputs with |error| / σ within 2 and within 3
+    (targets ≥ 95 % and ≥ 99.5 %; σ from each output's own covariance)."""
+    head = (
+        "| case | config | within ±2σ % x / y / z / roll / pitch / yaw | "
+        "within ±3σ % x / y / z / roll / pitch / yaw | honest |\n|---|---|---|---|---|"
+    )
+    rows = [head]
+    for r in results:
+        if r.coverage is None:
+            continue
+        w = r.coverage.within
+
+        def pct(bound: float) -> str:
+            return " / ".join(f"{100 * w[bound][a]:.1f}" for a in AXES)
+
+        rows.append(
+            f"| {r.case.name} | {r.config_name} | {pct(2.0)} | {pct(3.0)} | "
+            f"{'yes' if r.coverage.meets_targets() else 'no'} |"
         )
     return "\n".join(rows)
 
@@ -171,6 +195,11 @@ def markdown_report(
         results_table(results),
         "",
         *robustness,
+        "Normalised error |error| / σ (σ from the output's own covariance) per axis: % of the "
+        "outputs within ±2σ and ±3σ (targets ≥ 95 % and ≥ 99.5 %):",
+        "",
+        normalised_table(results),
+        "",
         "Compute time per laser update (preprocess, landmarks, association, matching, filter "
         "update), this machine:",
         "",

@@ -1,0 +1,80 @@
+"""`lru evaluate --population`: normalised-error coverage and the population report."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from lru_core.config import LruConfig
+from lru_core.evaluation.metrics import AXES, normalised_coverage
+from lru_core.evaluation.population import (
+    distribution_table,
+    population_summary,
+    run_population,
+    runs_table,
+    worst_run,
+)
+from lru_core.recording import TruthTrack
+
+
+def test_coverage_of_gaussian_errors_matches_their_sigma():
+    rng = np.random.default_rng(5)
+    t = np.arange(0.0, 200.0, 0.01)
+    sigma = np.tile([0.01, 0.02, 0.01, 1e-3, 1e-3, 2e-3], (t.size, 1))
+    truth = TruthTrack(t=t, position=np.zeros((t.size, 3)), rpy=np.zeros((t.size, 3)))
+    err = rng.normal(0.0, 1.0, (t.size, 6)) * sigma
+    cov = normalised_coverage(t, err[:, :3], err[:, 3:], sigma, truth)
+    for axis in AXES:
+        assert abs(cov.within[2.0][axis] - 0.954) < 0.01
+        assert abs(cov.within[3.0][axis] - 0.997) < 0.003
+    # A σ claimed 3× too small is caught; an infinite σ covers anything; σ = 0 covers nothing.
+    tight = normalised_coverage(t, err[:, :3], err[:, 3:], sigma / 3.0, truth)
+    assert tight.within[2.0]["x"] < 0.6 and not tight.meets_targets()
+    odd = sigma.copy()
+    odd[:, 0], odd[:, 1] = np.inf, 0.0
+    cov = normalised_coverage(t, err[:, :3], err[:, 3:], odd, truth)
+    assert cov.within[3.0]["x"] == 1.0 and cov.within[3.0]["y"] == 0.0
+
+
+def test_a_small_population_run_reports_finite_figures(tmp_path):
+    runs = run_population(LruConfig(), 2, population_seed=1, duration_s=6.0, seas=1, workers=1)
+    assert [(r.index, r.sea) for r in runs] == [(0, 0), (1, 0)]
+    for r in runs:
+        assert not r.failed, r.failure
+        for axis in AXES:
+            assert math.isfinite(r.p95(axis)) and 0.0 <= r.p95(axis) <= r.max(axis)
+            for bound in (2.0, 3.0):
+                assert 0.0 <= r.within(bound, axis) <= 1.0
+        assert r.within(2.0, "x") <= r.within(3.0, "x")
+        assert r.coverage.n_samples == r.errors.n_samples > 50
+        assert r.laser_update_ms.size > 100 and np.all(r.laser_update_ms > 0)
+    worst = worst_run(runs)
+    assert worst.translation_p95 == max(r.translation_p95 for r in runs)
+    table = distribution_table(runs)
+    for axis in AXES:
+        row = next(line for line in table.splitlines() if line.startswith(f"| {axis} "))
+        cells = [c.strip() for c in row.strip("|").split("|")][1:5]
+        values = [float(c) for c in cells]
+        assert all(math.isfinite(v) for v in values)
+        scale = 100.0 if axis in ("x", "y", "z") else 1.0
+        assert abs(values[1] - scale * max(r.p95(axis) for r in runs)) < 0.006
+    summary = population_summary(runs, 1, 6.0, files_dir=tmp_path)
+    assert f"platform {worst.index}" in summary and str(worst.parameters["legs"]) in summary
+    assert f"--seed {worst.run_seed}" in summary
+    assert len(runs_table(runs).splitlines()) == 2 + len(runs)
+
+
+def test_evaluate_population_command_writes_the_report_and_rerunnable_files(tmp_path, capsys):
+    from lru_core.cli import main
+    from lru_core.sim import load_scenario
+
+    assert main(["evaluate", "--population", "-1"]) == 2
+    assert main(["evaluate", "--population", "1", "--seas", "1", "--duration", "5",
+                 "--seed", "3", "--workers", "1", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "Population seed 3: 1 platforms" in out and "Worst run" in out
+    report = (tmp_path / "population.md").read_text()
+    assert "| x cm |" in report and "Every run" in report
+    scenario = load_scenario(tmp_path / "population" / "population_s3_i000_sea0.toml")
+    assert len(scenario.platform) > 3
