@@ -18,14 +18,26 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--duration", type=float, default=30.0)
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--config", help="TOML overriding the defaults")
+    parser.add_argument(
+        "--peer", choices=("kiss-icp",), default=None,
+        help="also run this peer on the same horizontal scans in the same process and print "
+        "our figures as ratios to it (kiss-icp: pip install 'lru[bench]')",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
     from ..config import ConfigError, load_config
-    from ..evaluation.bench import bench, format_bench
+    from ..evaluation.bench import bench, format_bench, format_peer
+    from ..evaluation.peer_kiss_icp import kiss_icp_available, run_kiss_icp
     from ..recording import RecordingError
     from ..sources import InMemorySource, RecordingSource
 
+    if args.peer == "kiss-icp" and not kiss_icp_available():
+        print(
+            "lru bench: --peer kiss-icp needs the kiss-icp package: pip install 'lru[bench]'",
+            file=sys.stderr,
+        )
+        return 2
     try:
         config = load_config(args.config)
         if args.recordings:
@@ -37,7 +49,10 @@ def run(args: argparse.Namespace) -> int:
             samples = list(sim.iter_samples())
             sources = [(f"simulated {args.scenario} {args.duration:g} s", InMemorySource(sim.rig, samples))]
         for label, source in sources:
-            print(format_bench(bench(source, config.pipeline), label))
+            result = bench(source, config.pipeline)
+            print(format_bench(result, label))
+            if args.peer == "kiss-icp":
+                print(format_peer(result, run_kiss_icp(source)))
     except (ConfigError, RecordingError, OSError) as err:
         print(f"lru bench: {err}", file=sys.stderr)
         return 2

@@ -109,3 +109,39 @@ def format_bench(result: BenchResult, label: str) -> str:
             f"disagreement median {np.median(result.icp_disagreement_mm):.2f} mm"
         )
     return "\n".join(lines)
+
+
+PEER_TARGETS = {"laser_update": 0.3, "replay": 0.7}
+"""Issue 11: our median laser update ≤ 0.3 × KISS-ICP's time per scan, and our whole replay
+(two scanners + IMU + fusion) ≤ 0.7 × KISS-ICP's loop over one scanner."""
+
+
+def peer_ratios(result: BenchResult, peer) -> dict[str, float]:
+    """Our figures over the peer's (a :class:`~.peer_kiss_icp.PeerRun` on the same data)."""
+    frames = np.asarray(peer.frame_ms)
+    return {
+        "laser_update": float(np.median(result.laser_update_ms) / np.median(frames)),
+        "replay": float(result.wall_s / peer.loop_s),
+    }
+
+
+def format_peer(result: BenchResult, peer) -> str:
+    """The ratios to the peer beside the absolute figures."""
+    ratios = peer_ratios(result, peer)
+    frames = np.asarray(peer.frame_ms)
+    ours = np.median(result.laser_update_ms)
+
+    def verdict(key: str) -> str:
+        return "met" if ratios[key] <= PEER_TARGETS[key] else "missed"
+
+    return "\n".join([
+        f"  peer {peer.name} {peer.version} on the same {frames.size} {peer.scanner} scans "
+        f"(one thread): median {np.median(frames):.3f} ms per scan, p99 "
+        f"{np.percentile(frames, 99):.3f} ms; loop {peer.loop_s:.2f} s",
+        f"  ratio our median laser update / {peer.name} per scan: {ours:.3f} / "
+        f"{np.median(frames):.3f} ms = {ratios['laser_update']:.2f} "
+        f"(target <= {PEER_TARGETS['laser_update']:g}: {verdict('laser_update')})",
+        f"  ratio our whole replay (2 scanners + IMU + fusion) / {peer.name} loop over one "
+        f"scanner: {result.wall_s:.2f} / {peer.loop_s:.2f} s = {ratios['replay']:.2f} "
+        f"(target <= {PEER_TARGETS['replay']:g}: {verdict('replay')})",
+    ])
