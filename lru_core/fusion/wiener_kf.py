@@ -20,6 +20,11 @@ Not filtered (passed through, documented deviations from a full 6-DoF filter):
 
 Measurements are applied when they arrive (no delay compensation, as in the thesis). The gate
 defaults to the thesis's fixed 7 cm rule (``thesis.gate_mode``).
+
+The filter is filterpy's :class:`filterpy.kalman.KalmanFilter` (``predict`` with the control
+input, ``update`` in Joseph form): a textbook linear KF is what that class is, so this module
+only builds A, B, Q, H and R. A gated update is tentative: the filter is updated, and put
+back to its prior when the gate rejects the result.
 """
 
 from __future__ import annotations
@@ -44,7 +49,6 @@ from .interface import (
     translation_rows,
     unit_row,
 )
-from .kalman import innovation_update, predict
 from .state import WIENER_POSITIONS, WIENER_STATE_SIZE, WIENER_VELOCITIES, WienerIdx
 
 _G_L = np.array([0.0, 0.0, -GRAVITY_M_S2])
@@ -104,8 +108,15 @@ class ThesisWienerKf(FilterBookkeeping):
         self._Q = np.zeros((WIENER_STATE_SIZE, WIENER_STATE_SIZE))
         self._H_roll = np.zeros((1, WIENER_STATE_SIZE))
         self._H_roll[0, WienerIdx.ROLL] = 1.0
-        self._x = np.zeros(WIENER_STATE_SIZE)
-        self._P = np.eye(WIENER_STATE_SIZE)
+        # Imported here: filterpy.kalman loads scipy.stats (~0.7 s), which only this
+        # (comparison) filter should pay for.
+        from filterpy.kalman import KalmanFilter
+
+        self._kf = KalmanFilter(dim_x=WIENER_STATE_SIZE, dim_z=3, dim_u=4)
+        self._kf.x = np.zeros(WIENER_STATE_SIZE)
+        self._kf.P = np.eye(WIENER_STATE_SIZE)
+        # A, B and Q are rebuilt in place for each IMU interval.
+        self._kf.F, self._kf.B, self._kf.Q = self._A, self._B, self._Q
         self._t = math.nan
         self._initialised = False
         self._pitch = 0.0
@@ -117,6 +128,24 @@ class ThesisWienerKf(FilterBookkeeping):
         self._reference_pose: Pose | None = None
         self._jump_rejects: dict[str, int] = {}
         self._rule_from_t = math.inf
+
+    @property
+    def _x(self) -> NDArray[np.float64]:
+        """(7,) state, :class:`~.state.WienerIdx` (the filterpy filter's ``x``)."""
+        return self._kf.x
+
+    @_x.setter
+    def _x(self, value: NDArray[np.float64]) -> None:
+        self._kf.x = value
+
+    @property
+    def _P(self) -> NDArray[np.float64]:
+        """(7, 7) covariance (the filterpy filter's ``P``)."""
+        return self._kf.P
+
+    @_P.setter
+    def _P(self, value: NDArray[np.float64]) -> None:
+        self._kf.P = value
 
     def initialise(
         self,
@@ -202,14 +231,16 @@ class ThesisWienerKf(FilterBookkeeping):
         # Q = γ² B Bᵀ for the translations, γ_roll² B Bᵀ for roll (eq. 4.32).
         Q[:6, :6] = self._gamma2 * (B[:6, :3] @ B[:6, :3].T)
         Q[WienerIdx.ROLL, WienerIdx.ROLL] = self._gamma_roll2 * dt * dt
-        self._x, self._P = predict(self._x, self._P, A, Q, B, u)
+        self._kf.predict(u=u)  # x⁻ = A x + B u,  P⁻ = A P Aᵀ + Q  (eq. 4.30)
         self._t = float(imu.t)
         self._rate = w
         self._stats.imu_samples += 1
         if euler_rpy is not None:
-            y = np.array([float(wrap_angle(euler_rpy[0] - self._x[WienerIdx.ROLL]))])
-            result = innovation_update(self._x, self._P, y, self._roll_r, self._H_roll)
-            self._x, self._P = result.x, result.P
+            # The measurement as the prediction plus the wrapped residual, so that the
+            # update's y = z − H x is the wrapped angle difference.
+            roll = float(self._x[WienerIdx.ROLL])
+            z_roll = np.array([roll + float(wrap_angle(euler_rpy[0] - roll))])
+            self._kf.update(z_roll, R=self._roll_r, H=self._H_roll)
 
     def _update(self, m: PoseMeasurement) -> UpdateReport:
         def reject(reason: str, **kw: object) -> UpdateReport:
@@ -240,16 +271,19 @@ class ThesisWienerKf(FilterBookkeeping):
         y = z - H @ self._x
         if self._gate.mode == "fixed_7cm" and not lost and not self._fixed_jump_passes(m, y):
             return reject("fixed_jump", rows=k, y=y)
-        result = innovation_update(self._x, self._P, y, R, H)
-        d2 = result.mahalanobis_sq
+        prior_x, prior_P = self._kf.x.copy(), self._kf.P.copy()
+        # K = P Hᵀ S⁻¹,  x⁺ = x + K y,  P⁺ = (I − K H) P (I − K H)ᵀ + K R Kᵀ  (eq. 4.31)
+        self._kf.update(z, R=R, H=H)
+        d2 = float(self._kf.mahalanobis) ** 2
+        S = np.array(self._kf.S)
         passed, threshold = self._gate.chi2_passes(m.source, d2, k)
         if not passed and not lost:
-            return reject("chi2", mahalanobis_sq=d2, threshold=threshold, rows=k, y=y, S=result.S)
-        self._x, self._P = result.x, result.P
+            self._kf.x, self._kf.P = prior_x, prior_P
+            return reject("chi2", mahalanobis_sq=d2, threshold=threshold, rows=k, y=y, S=S)
         self._pass_through(m, pitch_row, yaw_row)
         self._tracker.accepted(m.t)
         return UpdateReport(t=m.t, source=m.source, accepted=True, reason="ok",
-                            mahalanobis_sq=d2, threshold=threshold, rows=k, y=y, S=result.S)
+                            mahalanobis_sq=d2, threshold=threshold, rows=k, y=y, S=S)
 
     def _fixed_jump_passes(self, m: PoseMeasurement, y: NDArray[np.float64]) -> bool:
         """The thesis 7 cm rule (see ``ThesisKfConfig.fixed_jump_reference``); a re-seed
