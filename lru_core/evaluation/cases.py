@@ -16,7 +16,7 @@ import numpy as np
 
 from ..config import LruConfig, config_from_toml, load_config
 from ..runner.replay import replay
-from ..sim import scenario_from_dict, simulate
+from ..sim import SimulatedRun, scenario_from_dict, simulate
 from ..sim import scenario_path
 from ..sim.lms511 import default_systematic_seed
 from ..sources import InMemorySource
@@ -124,7 +124,7 @@ def run_case(
     return CaseResult(case=case, config_name=config_name, **scored)
 
 
-def replay_and_score(run: Any, config: LruConfig, label: str) -> dict[str, Any]:
+def replay_and_score(run: SimulatedRun, config: LruConfig, label: str) -> dict[str, Any]:
     """Replay a simulated run causally and score it against its truth: the
     :class:`CaseResult` fields other than the case and configuration names."""
     source = InMemorySource(run.rig, list(run.iter_samples()), run.truth)
