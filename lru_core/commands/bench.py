@@ -28,7 +28,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from ..config import ConfigError, load_config
     from ..evaluation.bench import bench, format_bench, format_peer
-    from ..evaluation.peer_kiss_icp import kiss_icp_available, run_kiss_icp
+    from ..evaluation.peer_kiss_icp import KissIcpPeer, kiss_icp_available
     from ..recording import RecordingError
     from ..sources import InMemorySource, RecordingSource
 
@@ -49,10 +49,11 @@ def run(args: argparse.Namespace) -> int:
             samples = list(sim.iter_samples())
             sources = [(f"simulated {args.scenario} {args.duration:g} s", InMemorySource(sim.rig, samples))]
         for label, source in sources:
-            result = bench(source, config.pipeline)
+            peer = KissIcpPeer("horizontal") if args.peer == "kiss-icp" else None
+            result = bench(source, config.pipeline, peer=peer)
             print(format_bench(result, label))
-            if args.peer == "kiss-icp":
-                print(format_peer(result, run_kiss_icp(source)))
+            if peer is not None:
+                print(format_peer(result, peer.run))
     except (ConfigError, RecordingError, OSError) as err:
         print(f"lru bench: {err}", file=sys.stderr)
         return 2

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -32,14 +33,24 @@ class BenchResult:
     icp_disagreement_mm: list[float] = field(default_factory=list)
     wall_s: float = 0.0
     data_s: float = 0.0
+    steps_s: float = 0.0
+    """Sum of every pipeline step (both scanners' scans, every IMU sample, the fusion): the
+    replay's own compute, without what the bench does between steps."""
 
 
 def bench(
-    source: SampleSource, config: PipelineConfig, warmup_scans: int = 20, peer_every: int = 5
+    source: SampleSource,
+    config: PipelineConfig,
+    warmup_scans: int = 20,
+    peer_every: int = 5,
+    peer: Any | None = None,
 ) -> BenchResult:
     """Replay ``source`` (:func:`~lru_core.runner.replay.replay` times each step) and collect
     the stage timings of every matched scan after the first ``warmup_scans``; every
-    ``peer_every``-th of them also runs both ICPs on its point sets (outside the timed step)."""
+    ``peer_every``-th of them also runs both ICPs on its point sets (outside the timed step).
+
+    ``peer`` (e.g. :class:`~.peer_kiss_icp.KissIcpPeer`) gets every scan of its scanner right
+    after our step on it, so both are timed under the same moment's machine load."""
     result = BenchResult()
     references: dict[str, np.ndarray] = {}
     timed_scans: list[int] = []
@@ -49,6 +60,8 @@ def bench(
         nonlocal scans_seen
         if not isinstance(sample, LaserScan):
             return
+        if peer is not None and sample.scanner == peer.scanner:
+            peer.register(sample)
         scans_seen += 1
         sr = out.scan_result
         if sr is None:
@@ -68,6 +81,7 @@ def bench(
     result.laser_update_ms = [1e3 * replayed.laser_update_s[i] for i in timed_scans]
     result.imu_step_us = [1e6 * dt for dt in replayed.imu_step_s]
     result.wall_s = replayed.wall_time_s
+    result.steps_s = float(sum(replayed.laser_update_s) + sum(replayed.imu_step_s))
     result.data_s = replayed.data_duration_s
     return result
 
@@ -121,7 +135,7 @@ def peer_ratios(result: BenchResult, peer) -> dict[str, float]:
     frames = np.asarray(peer.frame_ms)
     return {
         "laser_update": float(np.median(result.laser_update_ms) / np.median(frames)),
-        "replay": float(result.wall_s / peer.loop_s),
+        "replay": float(result.steps_s / peer.loop_s),
     }
 
 
@@ -135,13 +149,14 @@ def format_peer(result: BenchResult, peer) -> str:
         return "met" if ratios[key] <= PEER_TARGETS[key] else "missed"
 
     return "\n".join([
-        f"  peer {peer.name} {peer.version} on the same {frames.size} {peer.scanner} scans "
-        f"(one thread): median {np.median(frames):.3f} ms per scan, p99 "
-        f"{np.percentile(frames, 99):.3f} ms; loop {peer.loop_s:.2f} s",
+        f"  peer {peer.name} {peer.version} on the same {frames.size} {peer.scanner} scans, "
+        f"each right after our step on it (one thread): median {np.median(frames):.3f} ms per "
+        f"scan, p99 {np.percentile(frames, 99):.3f} ms; loop {peer.loop_s:.2f} s",
         f"  ratio our median laser update / {peer.name} per scan: {ours:.3f} / "
         f"{np.median(frames):.3f} ms = {ratios['laser_update']:.2f} "
         f"(target <= {PEER_TARGETS['laser_update']:g}: {verdict('laser_update')})",
-        f"  ratio our whole replay (2 scanners + IMU + fusion) / {peer.name} loop over one "
-        f"scanner: {result.wall_s:.2f} / {peer.loop_s:.2f} s = {ratios['replay']:.2f} "
+        f"  ratio our whole replay (2 scanners + IMU + fusion, sum of steps) / {peer.name} "
+        f"loop over one scanner: {result.steps_s:.2f} / {peer.loop_s:.2f} s = "
+        f"{ratios['replay']:.2f} "
         f"(target <= {PEER_TARGETS['replay']:g}: {verdict('replay')})",
     ])
