@@ -183,6 +183,8 @@ class _Rerun:
 def _rerun_pipeline(recording: str | Path, config: Any, summary: ExportSummary) -> _Rerun:
     """Run the pipeline over the recording as ``lru replay`` does, keeping each scan's
     detected landmarks and the emitted poses."""
+    # Here, not at the top: the pipeline loads the numba kernels (seconds), which an export
+    # without --detections never needs.
     from ..config import LruConfig
     from ..runner.replay import replay
     from ..sources import RecordingSource
