@@ -139,26 +139,31 @@ def kalman_update(P, H, R, y):  # pragma: no cover - compiled
     """One Joseph-form Kalman update in a single compiled call (numpy's per-call overhead on
     these small matrices cost ~150 µs per laser update).
 
-    Returns ``(dx, P_new, S, d2, ok)``: the error-state correction ``K y``, the updated and
-    symmetrised covariance, the innovation covariance ``S = H P Hᵀ + R``, the Mahalanobis²
-    ``yᵀ S⁻¹ y``, and False when S is singular (nothing else is then meaningful).
+    Returns ``(dx, P_new, S, K, nis, ok)``: the error-state correction ``K y``, the updated
+    and symmetrised covariance, the innovation covariance ``S = H P Hᵀ + R``, the gain
+    ``K = P Hᵀ S⁻¹``, the normalised innovation squared ``yᵀ S⁻¹ y``, and False when S is
+    singular (nothing else is then meaningful).
     """
     n = P.shape[0]
     PHt = P @ H.T
+    # S = HPHᵀ + R
     S = H @ PHt + R
     S = 0.5 * (S + S.T)
     dx = np.zeros(n)
     if np.linalg.cond(S) > 1e14:
-        return dx, P, S, np.nan, False
+        return dx, P, S, np.zeros_like(PHt), np.nan, False
     S_inv = np.linalg.inv(S)
-    d2 = float(y @ (S_inv @ y))
+    # NIS = yᵀS⁻¹y
+    nis = float(y @ (S_inv @ y))
+    # K = PHᵀS⁻¹
     K = PHt @ S_inv
+    # δx = K y
     dx = K @ y
     # Joseph form (I − KH) P (I − KH)ᵀ + K R Kᵀ, expanded so that no n×n product is formed:
     # P − K (PHᵀ)ᵀ − (PHᵀ) Kᵀ + K S Kᵀ, with k ≤ 6 rows against n ≈ 40 states.
     KPHt = K @ PHt.T
     P_new = P - KPHt - KPHt.T + K @ S @ K.T
-    return dx, 0.5 * (P_new + P_new.T), S, d2, True
+    return dx, 0.5 * (P_new + P_new.T), S, K, nis, True
 
 
 @njit(cache=True)

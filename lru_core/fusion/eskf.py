@@ -29,6 +29,14 @@ innovation (chi-square) and estimates the chip's actual error from accepted inno
 Laser updates take a :class:`lru_core.types.PoseMeasurement` ``z ≈ H_pose · pose`` with
 ``pose = (p, roll, pitch, yaw(R))`` and use ``H = H_pose · J`` where ``J = ∂pose/∂δx``: the
 identity on δp and ``∂rpy/∂δθ`` (:func:`._so3.rpy_from_global_error_jacobian`) on δθ.
+The update is the textbook one, with these names in the code::
+
+    y = z − H_pose · pose              innovation (angle rows wrapped)
+    S = H P Hᵀ + R                     innovation covariance
+    NIS = yᵀ S⁻¹ y                     gated against χ²(p, k) (``fusion.gate``)
+    K = P Hᵀ S⁻¹,   δx = K y
+    P ← (I − K H) P (I − K H)ᵀ + K R Kᵀ    Joseph form (stays symmetric positive definite)
+
 After each update the error is injected into the nominal state and P is transformed by the
 reset Jacobian ``G = I + [½ δθ]×`` on the attitude block.
 
@@ -86,7 +94,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..config.fusion import FusionConfig
-from ..frames import GRAVITY_M_S2, matrix_to_rpy, rot_z, skew, wrap_angle
+from ..frames import GRAVITY_M_S2, matrix_to_rpy, rot_z, rpy_to_matrix, skew, wrap_angle
 from ..types import ImuSample, Mount, Pose, PoseMeasurement, PoseStatus
 from ._kernels import kalman_update, pose_covariance, rotate_attitude_error, split_systematic
 from ._kernels import propagate as _propagate_kernel
@@ -158,6 +166,61 @@ class _BiasTerms:
     """(6, k) ``Hᵀ (H Hᵀ)⁻¹``."""
     row_weight: NDArray[np.float64]
     """(k,) metres per unit of each row (``rotation_length_m`` for angle rows, else 1)."""
+
+
+@dataclass(frozen=True)
+class _UpdateOutcome:
+    """What one laser update computed and decided (module docstring, "Laser updates")."""
+
+    y: NDArray[np.float64]
+    """(k,) innovation ``z − H pose``, m / rad."""
+    S: NDArray[np.float64]
+    """(k, k) innovation covariance ``H P Hᵀ + R``."""
+    K: NDArray[np.float64] | None
+    """(n, k) Kalman gain ``P Hᵀ S⁻¹`` (None when S is singular)."""
+    nis: float
+    """Normalised innovation squared ``yᵀ S⁻¹ y`` (nan when S is singular)."""
+    accepted: bool
+    """True if the update was applied to the state."""
+    threshold: float = math.nan
+    """The chi-square gate's NIS threshold (nan when not gated)."""
+
+    def report(self, m: PoseMeasurement) -> UpdateReport:
+        return UpdateReport(
+            t=m.t, source=m.source, accepted=self.accepted,
+            reason="ok" if self.accepted else "chi2", mahalanobis_sq=float(self.nis),
+            threshold=float(self.threshold), rows=m.z.shape[0], y=self.y, S=self.S,
+        )
+
+
+class _LaserUpdate:
+    """One laser measurement as a history action. The first run decides it (re-localise
+    first if asked, then gate and apply); a later measurement's rewind re-runs it, and then
+    it is re-applied, ungated, only if it was accepted."""
+
+    def __init__(
+        self,
+        apply: Callable[..., _UpdateOutcome],
+        m: PoseMeasurement,
+        *,
+        bias: _BiasTerms | None,
+        gate: bool,
+        relocalise: Callable[[], None] | None,
+    ) -> None:
+        self._apply = apply
+        self._m = m
+        self._bias = bias
+        self._gate = gate
+        self._relocalise = relocalise
+        self.outcome: _UpdateOutcome | None = None
+
+    def __call__(self) -> None:
+        if self.outcome is None:
+            if self._relocalise is not None:
+                self._relocalise()
+            self.outcome = self._apply(self._m, gate=self._gate, bias=self._bias)
+        elif self.outcome.accepted:
+            self._apply(self._m, gate=False, bias=self._bias)
 
 
 class Eskf(FilterBookkeeping):
@@ -261,7 +324,7 @@ class Eskf(FilterBookkeeping):
             pitch = math.atan2(-f[0], math.hypot(f[1], f[2]))
             tilt_sigma = deg(c.initial_tilt_sigma_deg)
         self._x = NominalState.zero()
-        self._x.R = rot_z(0.0) @ _rpy_matrix(roll, pitch)
+        self._x.R = rot_z(0.0) @ rpy_to_matrix(roll, pitch, 0.0)
         P = np.zeros((STATE_SIZE, STATE_SIZE))
         P[POS, POS] = np.eye(3) * 1.0
         P[VEL, VEL] = np.eye(3) * c.initial_velocity_sigma_m_s**2
@@ -541,29 +604,10 @@ class Eskf(FilterBookkeeping):
         self._H_euler = np.zeros((2, n))
 
     # ------------------------------------------------------------------ laser update
-    def _reject(self, m: PoseMeasurement, reason: str, **kw: object) -> UpdateReport:
-        return UpdateReport(  # type: ignore[arg-type]
-            t=m.t, source=m.source, accepted=False, reason=reason, **kw
-        )
-
     def _update(self, m: PoseMeasurement) -> UpdateReport:
-        if not self._initialised:
-            return self._reject(m, "not_initialised")
-        ref_t = self._tracker.reference_t
-        if ref_t is None or m.t < ref_t - 1e-9:
-            return self._reject(m, "no_reference")
-        k = m.z.shape[0]
-        if k == 0:
-            return self._reject(m, "no_rows")
-        if not (np.isfinite(m.z).all() and np.isfinite(m.H).all() and np.isfinite(m.R).all()):
-            return self._reject(m, "bad_value")
-        if m.t > self._t + self.cfg.max_extrapolation_s:
-            return self._reject(m, "future")
-        if m.t < self._t - self.cfg.delay_buffer_s - 1e-9 or (
-            m.t < self._t and self._history and m.t < self._history[0].t
-        ):
-            return self._reject(m, "stale")
-
+        reason = self._rejection_reason(m)
+        if reason is not None:
+            return _rejected(m, reason)
         if m.t > self._t:
             # Integrate up to the measurement first (with the held sample, as a late one is
             # rewound to), so that the correction below compares the state at one instant
@@ -579,38 +623,61 @@ class Eskf(FilterBookkeeping):
             self.status is PoseStatus.LOST
             or self._rejections_in_a_row >= self.cfg.relocalise_after_rejections
         )
-        gate_mode = self._gate.mode
-        if gate_mode == "fixed_7cm" and not lost and not self._gate.fixed_jump_passes(m):
-            return self._reject(m, "fixed_jump", rows=k)
+        if self._gate.mode == "fixed_7cm" and not lost and not self._gate.fixed_jump_passes(m):
+            return _rejected(m, "fixed_jump", rows=m.z.shape[0])
 
         before_p, before_R = self._output_state(now)
         state_p_before = self._x.p.copy()
-        outcome: dict[str, object] = {}
-        bias = self._bias_terms(m)
-
-        def action() -> None:
-            if "done" in outcome:  # replay of an already-decided measurement
-                if outcome.get("accepted", False):
-                    self._apply(m, gate=False, bias=bias)
-                return
-            if lost:
-                self._relocalise()
-            result = self._apply(m, gate=gate_mode == "chi2" and not lost, bias=bias)
-            outcome.update(result)
-            outcome["done"] = True
-
-        if not self._at_time(m.t, action):
-            return self._reject(m, "stale")
-        if not outcome.get("accepted", False):
+        update = _LaserUpdate(
+            self._apply, m, bias=self._bias_terms(m),
+            gate=self._gate.mode == "chi2" and not lost,
+            relocalise=self._relocalise if lost else None,
+        )
+        if not self._at_time(m.t, update):
+            return _rejected(m, "stale")
+        outcome = update.outcome
+        assert outcome is not None  # _at_time ran the update once
+        report = outcome.report(m)
+        if not outcome.accepted:
             # Rejected: the state is unchanged but the history now holds a no-op event.
             self._rejections_in_a_row += 1
-            return self._reject(
-                m, "chi2", mahalanobis_sq=outcome.get("d2", math.nan),
-                threshold=outcome.get("threshold", math.nan), rows=k,
-                y=outcome.get("y"), S=outcome.get("S"),
-            )
+            return report
         self._rejections_in_a_row = 0
         self._tracker.accepted(m.t)
+        self._smooth_output(m, now, coasting, before_p, before_R, state_p_before)
+        return report
+
+    def _rejection_reason(self, m: PoseMeasurement) -> str | None:
+        """Why ``m`` cannot be applied at all (see :attr:`UpdateReport.reason`), else None."""
+        if not self._initialised:
+            return "not_initialised"
+        ref_t = self._tracker.reference_t
+        if ref_t is None or m.t < ref_t - 1e-9:
+            return "no_reference"
+        if m.z.shape[0] == 0:
+            return "no_rows"
+        if not (np.isfinite(m.z).all() and np.isfinite(m.H).all() and np.isfinite(m.R).all()):
+            return "bad_value"
+        if m.t > self._t + self.cfg.max_extrapolation_s:
+            return "future"
+        if m.t < self._t - self.cfg.delay_buffer_s - 1e-9 or (
+            m.t < self._t and self._history and m.t < self._history[0].t
+        ):
+            return "stale"
+        return None
+
+    def _smooth_output(
+        self,
+        m: PoseMeasurement,
+        now: float,
+        after_coast: bool,
+        before_p: NDArray[np.float64],
+        before_R: NDArray[np.float64],
+        state_p_before: NDArray[np.float64],
+    ) -> None:
+        """After an accepted ``m``: when updates return from a coast, fold the state's snap
+        into the output offset instead of showing it (module docstring, "Status and
+        recovery")."""
         # One scanner back after a gap (the other kept the filter OK): the axes only it
         # measures (heave, pitch for the vertical one) coasted on the IMU meanwhile and snap
         # back now, which the output must not show as a jump either.
@@ -618,22 +685,15 @@ class Eskf(FilterBookkeeping):
             m.t - self._source_accepted_t.get(m.source, m.t) > self.cfg.degraded_after_s
         )
         self._source_accepted_t[m.source] = max(m.t, self._source_accepted_t.get(m.source, m.t))
-        if coasting or lost or source_returned:
+        if after_coast or source_returned:
             self._recover_until = now + self.cfg.output_smoothing_window_s
-        if self.cfg.output_smoothing_time_constant_s > 0 and now <= self._recover_until:
-            correction = float(np.abs(self._x.p - state_p_before).max())
-            if correction > self.cfg.output_smoothing_extend_above_m:
-                # Still re-converging after the coast: keep absorbing.
-                self._recover_until = max(
-                    self._recover_until, now + self.cfg.output_smoothing_window_s
-                )
-            self._absorb_correction(now, before_p, before_R)
-        return UpdateReport(
-            t=m.t, source=m.source, accepted=True, reason="ok",
-            mahalanobis_sq=float(outcome["d2"]),  # type: ignore[arg-type]
-            threshold=float(outcome.get("threshold", math.nan)),  # type: ignore[arg-type]
-            rows=k, y=outcome["y"], S=outcome["S"],  # type: ignore[arg-type]
-        )
+        if self.cfg.output_smoothing_time_constant_s <= 0 or now > self._recover_until:
+            return
+        correction = float(np.abs(self._x.p - state_p_before).max())
+        if correction > self.cfg.output_smoothing_extend_above_m:
+            # Still re-converging after the coast: keep absorbing.
+            self._recover_until = max(self._recover_until, now + self.cfg.output_smoothing_window_s)
+        self._absorb_correction(now, before_p, before_R)
 
     def _bias_terms(self, m: PoseMeasurement) -> _BiasTerms | None:
         """What the laser-bias model needs from ``m``, computed once per measurement (a late
@@ -653,14 +713,14 @@ class Eskf(FilterBookkeeping):
         return _BiasTerms(np.ascontiguousarray(white), pose_cov, H_pinv, row_weight)
 
     def _apply(
-        self, m: PoseMeasurement, gate: bool, bias: _BiasTerms | None = None
-    ) -> dict[str, object]:
-        """Error-state update with measurement ``m`` at the current state; returns the gate
-        numbers and ``accepted``."""
+        self, m: PoseMeasurement, *, gate: bool, bias: _BiasTerms | None = None
+    ) -> _UpdateOutcome:
+        """Error-state update with measurement ``m`` at the current state (module docstring,
+        "Laser updates"); the state changes only if the outcome is accepted."""
         x = self._x
         rpy = matrix_to_rpy(x.R)
         pose = np.concatenate([x.p, rpy])
-        pose = np.concatenate([x.p, rpy])
+        # J = ∂pose/∂δx: the identity on δp, ∂rpy/∂δθ on δθ.
         J = self._J_pose
         J[3:6, ATT] = rpy_from_global_error_jacobian(rpy)
         P = self._P
@@ -679,28 +739,32 @@ class Eskf(FilterBookkeeping):
                 if step is not None:
                     P = step[1]
                 R = bias.R_white
+        # y = z − H·pose (angle rows wrapped to ±π)
         y = m.z - m.H @ pose
         if m.angular_rows:
             rows = list(m.angular_rows)
             y[rows] = wrap_angle(y[rows])
+        # H = H_pose · J (the measurement rows on the error state)
         H = np.ascontiguousarray(m.H @ J)
-        dx, P_new, S, d2, ok = kalman_update(P, H, R, np.ascontiguousarray(y))
-        if not ok:
-            return {"accepted": False, "d2": math.nan, "y": y, "S": S}
-        out: dict[str, object] = {"d2": d2, "y": y, "S": S}
+        # S = HPHᵀ + R,  K = PHᵀS⁻¹,  NIS = yᵀS⁻¹y,  δx = K y,
+        # P = (I − KH) P (I − KH)ᵀ + K R Kᵀ (Joseph form), all in one compiled call.
+        dx, P_new, S, K, nis, ok = kalman_update(P, H, R, np.ascontiguousarray(y))
+        if not ok:  # S singular: nothing else is meaningful
+            return _UpdateOutcome(y=y, S=S, K=None, nis=math.nan, accepted=False)
+        threshold = math.nan
         if gate:
-            passed, threshold = self._gate.chi2_passes(m.source, d2, m.z.shape[0])
-            out["threshold"] = threshold
+            # accept if NIS ≤ χ²(p, k)
+            passed, threshold = self._gate.chi2_passes(m.source, nis, m.z.shape[0])
             if not passed:
-                out["accepted"] = False
-                return out
+                return _UpdateOutcome(y=y, S=S, K=K, nis=nis, threshold=threshold, accepted=False)
         self._P = P_new
         if step is not None:
+            # b ← φ b, and the view the next step is measured from moves on.
             x.laser_bias[slot] *= step[0]
             x.bias_pose[slot] += step[2]
+        # x ← x ⊕ δx, then P ← G P Gᵀ with the reset Jacobian G = I + [½ δθ]×.
         self._inject(dx)
-        out["accepted"] = True
-        return out
+        return _UpdateOutcome(y=y, S=S, K=K, nis=nis, threshold=threshold, accepted=True)
 
     def _decorrelated_bias(
         self, slot: int, m: PoseMeasurement, bias: _BiasTerms
@@ -802,11 +866,12 @@ class Eskf(FilterBookkeeping):
         H[:, ATT] = J
         c = self.cfg.euler_update
         R = self._R_euler
-        dx, P_new, S, d2, ok = kalman_update(self._P, H, R, np.ascontiguousarray(y))
+        # y given; S = HPHᵀ + R, K = PHᵀS⁻¹, Joseph-form P, δx = K y (see _apply)
+        dx, P_new, S, _, nis, ok = kalman_update(self._P, H, R, np.ascontiguousarray(y))
         if not ok:
             return False
         if gate:
-            if d2 > self._euler_threshold:
+            if nis > self._euler_threshold:
                 return False
             if c.adaptive:
                 # Innovation-based estimate of the on-chip error, E[y²] = H P Hᵀ + R, from
@@ -830,19 +895,25 @@ class Eskf(FilterBookkeeping):
         if deviation > c.max_specific_force_error_m_s2 or np.linalg.norm(w) > deg(c.max_rate_deg_s):
             return False
         x = self._x
+        # y = z − h(x), h(x) = g Rᵀ e_z + b_a
         h = GRAVITY_M_S2 * x.R[2, :] + x.b_a
         y = f - h
+        # H = ∂h/∂δx: g Rᵀ [e_z]× on δθ, I on δb_a
         H = np.zeros((3, self._P.shape[0]))
         H[:, ATT] = GRAVITY_M_S2 * (x.R.T @ _EZ_SKEW)
         H[:, ACCEL_BIAS] = np.eye(3)
         sigma = GRAVITY_M_S2 * deg(c.sigma_deg) * (1.0 + c.adaptive_gain * deviation / GRAVITY_M_S2)
         R = np.eye(3) * sigma**2
         PHt = self._P @ H.T
+        # S = HPHᵀ + R
         S = H @ PHt + R
+        # K = PHᵀS⁻¹
         K = np.linalg.solve(S, PHt.T).T
+        # P = (I − KH) P (I − KH)ᵀ + K R Kᵀ (Joseph form)
         IKH = self._I - K @ H
         P = IKH @ self._P @ IKH.T + K @ R @ K.T
         self._P = 0.5 * (P + P.T)
+        # x ← x ⊕ K y
         self._inject(K @ y)
         if count:
             self._stats.tilt_updates += 1
@@ -915,7 +986,5 @@ def _view_offset(m: PoseMeasurement, view: NDArray[np.float64]) -> NDArray[np.fl
     return offset
 
 
-def _rpy_matrix(roll: float, pitch: float) -> NDArray[np.float64]:
-    from ..frames import rpy_to_matrix
-
-    return rpy_to_matrix(roll, pitch, 0.0)
+def _rejected(m: PoseMeasurement, reason: str, *, rows: int = 0) -> UpdateReport:
+    return UpdateReport(t=m.t, source=m.source, accepted=False, reason=reason, rows=rows)
