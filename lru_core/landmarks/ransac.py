@@ -26,11 +26,15 @@ All hypotheses of one search are scored in one compiled loop; random numbers com
 
 from __future__ import annotations
 
+
+from functools import lru_cache
+from typing import NamedTuple
+
 import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from ..config.landmarks import LandmarkConfig
+from ..config.landmarks import ArcRansacConfig, LandmarkConfig, LineRansacConfig
 from .fit import _circle_fit, _line_tls
 from .types import ArcLandmark, LandmarkSet, LineLandmark
 
@@ -40,6 +44,94 @@ _CIRCLE = 1
 # line: rms, start (2), end (2), covariance (2×2); arc: rms, chord, covariance (3×3).
 _LINE_ROW = 16
 _ARC_ROW = 18
+
+
+class SearchParams(NamedTuple):
+    """Everything one RANSAC search of one kind reads from the config, by name (a numba
+    named tuple, built once per config by :func:`search_params`). The other kind's bounds
+    are zero."""
+
+    kind: int
+    """``_LINE`` or ``_CIRCLE``."""
+    iterations: int
+    """Hypotheses per attempt."""
+    max_count: int
+    """Landmarks of this kind searched per scan, one attempt each."""
+    inlier_distance_m: float
+    min_inliers: int
+    max_rms_m: float
+    sample_window_points: int
+    local_sampling: bool
+    max_gap_points: int
+    max_gap_m: float
+    noise_sigma_m: float
+    """The sensor noise that floors a refit's σ, m."""
+    keep_failed: bool
+    """Runs that failed stay failed for the next attempt. Arcs: taking an accepted arc's
+    inliers away only shortens the runs that touched it, which cannot make them pass. Lines:
+    a run that was too long may pass once a line inside it is taken."""
+    min_length_m: float
+    max_length_m: float
+    min_radius_m: float
+    max_radius_m: float
+    radius_slack_m: float
+    """A three-point hypothesis may miss the radius bounds by this much, m."""
+    min_chord_fraction: float
+    free_space_check: bool
+
+
+class View(NamedTuple):
+    """Per scan: the scanner's position in the points' frame, m, and its beam step, rad
+    (0: no early stop)."""
+
+    x: float
+    y: float
+    beam_step_rad: float
+
+
+_NO_VIEW = View(0.0, 0.0, 0.0)
+
+
+@lru_cache(maxsize=16)
+def search_params(cfg: LandmarkConfig) -> tuple[SearchParams, SearchParams]:
+    """The (line, arc) search parameters of ``cfg`` (cached: configs are frozen)."""
+    lc, ac = cfg.line, cfg.arc
+    unused: dict[str, float | bool] = {
+        "min_length_m": 0.0, "max_length_m": 0.0, "min_radius_m": 0.0, "max_radius_m": 0.0,
+        "radius_slack_m": 0.0, "min_chord_fraction": 0.0, "free_space_check": False,
+    }
+
+    def params(
+        kind: int, c: LineRansacConfig | ArcRansacConfig, **bounds: float | bool
+    ) -> SearchParams:
+        return SearchParams(
+            kind=kind,
+            iterations=int(c.iterations),
+            max_count=int(c.max_count),
+            inlier_distance_m=float(c.inlier_distance_m),
+            min_inliers=int(c.min_inliers),
+            max_rms_m=float(c.max_rms_m),
+            sample_window_points=int(c.sample_window_points),
+            local_sampling=cfg.sampling == "local",
+            max_gap_points=int(cfg.max_gap_points),
+            max_gap_m=float(cfg.max_gap_m),
+            noise_sigma_m=float(cfg.noise_sigma_m),
+            keep_failed=kind == _CIRCLE,
+            **{**unused, **bounds},
+        )
+
+    line = params(
+        _LINE, lc, min_length_m=float(lc.min_length_m), max_length_m=float(lc.max_length_m)
+    )
+    arc = params(
+        _CIRCLE, ac,
+        min_radius_m=float(ac.min_radius_m),
+        max_radius_m=float(ac.max_radius_m),
+        radius_slack_m=float(ac.hypothesis_radius_slack_m),
+        min_chord_fraction=float(ac.min_chord_fraction),
+        free_space_check=bool(ac.free_space_check),
+    )
+    return line, arc
 
 
 @numba.njit(cache=True, inline="always")
@@ -141,104 +233,75 @@ def _partner(a, m, u, sign, window, local):  # pragma: no cover - compiled
     return min(max(b, 0), m - 1)
 
 
+
+@numba.njit(cache=True, inline="always")
+def _line_hypothesis(pts, cand, m, u, prm):  # pragma: no cover - compiled
+    """The line through a sample point and a partner → (ok, seed, nx, ny, d)."""
+    a = min(int(u[0] * m), m - 1)
+    sign = 1 if u[2] < 0.5 else -1
+    b = _partner(a, m, u[1], sign, prm.sample_window_points, prm.local_sampling)
+    if b == a:
+        return False, 0, 0.0, 0.0, 0.0
+    i = cand[a]
+    j = cand[b]
+    dx = pts[j, 0] - pts[i, 0]
+    dy = pts[j, 1] - pts[i, 1]
+    ln = np.sqrt(dx * dx + dy * dy)
+    if ln < 1e-6:
+        return False, 0, 0.0, 0.0, 0.0
+    nx = -dy / ln
+    ny = dx / ln
+    return True, i, nx, ny, nx * pts[i, 0] + ny * pts[i, 1]
+
+
 @numba.njit(cache=True)
-def _refine_line(pts, beam, usable, nx, ny, d, seed, th, max_miss, max_gap_m, sigma_floor,
-                 min_inl, min_len, max_len, max_rms):  # pragma: no cover - compiled
-    """Refit a line hypothesis on its run, re-select, refit; validate. → (ok, res, idx, lo, hi)."""
-    lo, hi, cnt = _walk(pts, beam, usable, _LINE, nx, ny, d, seed, th, max_miss, max_gap_m)
+def _refine_line(pts, beam, usable, nx, ny, d, seed, prm):  # pragma: no cover - compiled
+    """Refit a line hypothesis on its run, re-select, refit; validate. → (ok, row, idx)."""
+    th = prm.inlier_distance_m
+    miss = prm.max_gap_points
+    gap = prm.max_gap_m
+    lo, hi, cnt = _walk(pts, beam, usable, _LINE, nx, ny, d, seed, th, miss, gap)
     idx = _run_inliers(pts, usable, _LINE, nx, ny, d, lo, hi, th)
-    res = _line_tls(pts, idx, sigma_floor)
+    res = _line_tls(pts, idx, prm.noise_sigma_m)
     for _ in range(2):
         s = _best_seed(pts, idx, _LINE, res[0], res[1], res[2])
-        lo, hi, cnt = _walk(pts, beam, usable, _LINE, res[0], res[1], res[2], s, th, max_miss,
-                            max_gap_m)
+        lo, hi, cnt = _walk(pts, beam, usable, _LINE, res[0], res[1], res[2], s, th, miss, gap)
         idx = _run_inliers(pts, usable, _LINE, res[0], res[1], res[2], lo, hi, th)
         if idx.shape[0] < 2:
-            return False, res, idx, lo, hi
-        res = _line_tls(pts, idx, sigma_floor)
+            return False, _line_row(res), idx
+        res = _line_tls(pts, idx, prm.noise_sigma_m)
     length = res[8] - res[7]
-    ok = idx.shape[0] >= min_inl and min_len <= length <= max_len and res[6] <= max_rms
-    return ok, res, idx, lo, hi
+    ok = (
+        idx.shape[0] >= prm.min_inliers
+        and prm.min_length_m <= length <= prm.max_length_m
+        and res[6] <= prm.max_rms_m
+    )
+    return ok, _line_row(res), idx
 
 
 @numba.njit(cache=True)
-def _ransac_lines(  # noqa: PLR0913
-    pts, beam, avail, rand, iters, th, min_inl, max_len, min_len, max_rms, max_count,
-    max_attempts, window, local, max_miss, max_gap_m, sigma_floor, labels, label_base,
-):  # pragma: no cover - compiled
-    n = pts.shape[0]
-    out = np.zeros((max_count, _LINE_ROW))
-    usable = np.empty(n, dtype=np.bool_)
-    failed = np.zeros(n, dtype=np.int64)
-    found = 0
-    for s in range(min(max_attempts, max_count)):
-        cand = _candidates(avail)
-        m = cand.shape[0]
-        if m < min_inl or m < 2:
-            break
-        for i in range(n):
-            usable[i] = avail[i]
-            failed[i] = 0
-        best = 0
-        best_res = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-        best_idx = np.empty(0, dtype=np.int64)
-        for h in range(iters):
-            a = min(int(rand[s, h, 0] * m), m - 1)
-            sign = 1 if rand[s, h, 2] < 0.5 else -1
-            b = _partner(a, m, rand[s, h, 1], sign, window, local)
-            if b == a:
-                continue
-            i = cand[a]
-            j = cand[b]
-            dx = pts[j, 0] - pts[i, 0]
-            dy = pts[j, 1] - pts[i, 1]
-            ln = np.sqrt(dx * dx + dy * dy)
-            if ln < 1e-6:
-                continue
-            nx = -dy / ln
-            ny = dx / ln
-            d = nx * pts[i, 0] + ny * pts[i, 1]
-            lo, hi, cnt = _walk(pts, beam, usable, _LINE, nx, ny, d, i, th, max_miss, max_gap_m)
-            # Thesis algorithm 2/3: a hypothesis with enough inliers is refit and checked; the
-            # valid one with most inliers wins. Runs that already failed at this size are skipped.
-            if cnt < min_inl or cnt <= best or cnt <= failed[i]:
-                continue
-            ok, res, idx, lo2, hi2 = _refine_line(
-                pts, beam, usable, nx, ny, d, i, th, max_miss, max_gap_m, sigma_floor, min_inl,
-                min_len, max_len, max_rms,
-            )
-            if ok and idx.shape[0] > best:
-                best = idx.shape[0]
-                best_res = res
-                best_idx = idx
-            elif not ok:
-                for k in range(lo, hi + 1):
-                    failed[k] = max(failed[k], cnt)
-        if best == 0:
-            break
-        nx, ny, d, var_a, var_d, cov_ad, rms, s0, s1 = best_res
-        row = out[found]
-        row[0] = nx
-        row[1] = ny
-        row[2] = d
-        row[3] = ny
-        row[4] = -nx
-        row[5] = s0
-        row[6] = s1
-        row[7] = rms
-        row[8] = d * nx + s0 * ny
-        row[9] = d * ny - s0 * nx
-        row[10] = d * nx + s1 * ny
-        row[11] = d * ny - s1 * nx
-        row[12] = var_a
-        row[13] = cov_ad
-        row[14] = cov_ad
-        row[15] = var_d
-        for k in range(best_idx.shape[0]):
-            avail[best_idx[k]] = False
-            labels[best_idx[k]] = label_base + found
-        found += 1
-    return out[:found]
+def _line_row(res):  # pragma: no cover - compiled
+    """The result row of a TLS fit ``(nx, ny, d, var_α, var_d, cov_αd, rms, s0, s1)``:
+    normal, offset, direction, along-line extent, rms, start, end, covariance of (α, d)."""
+    nx, ny, d, var_a, var_d, cov_ad, rms, s0, s1 = res
+    row = np.zeros(_LINE_ROW)
+    row[0] = nx
+    row[1] = ny
+    row[2] = d
+    row[3] = ny
+    row[4] = -nx
+    row[5] = s0
+    row[6] = s1
+    row[7] = rms
+    row[8] = d * nx + s0 * ny
+    row[9] = d * ny - s0 * nx
+    row[10] = d * nx + s1 * ny
+    row[11] = d * ny - s1 * nx
+    row[12] = var_a
+    row[13] = cov_ad
+    row[14] = cov_ad
+    row[15] = var_d
+    return row
 
 
 @numba.njit(cache=True, inline="always")
@@ -304,30 +367,54 @@ def _free_space_ok(pts, beam, end, step, cx, cy, r, vx, vy, th):  # pragma: no c
     return True
 
 
+@numba.njit(cache=True, inline="always")
+def _arc_hypothesis(pts, cand, m, u, prm, view):  # pragma: no cover - compiled
+    """The circle through a sample point and two partners, if its radius is near the bounds
+    and it shows its convex side → (ok, seed, cx, cy, r)."""
+    a = min(int(u[0] * m), m - 1)
+    b = _partner(a, m, u[1], 1, prm.sample_window_points, prm.local_sampling)
+    c = _partner(a, m, u[2], -1, prm.sample_window_points, prm.local_sampling)
+    if b == a or c == a or b == c:
+        return False, 0, 0.0, 0.0, 0.0
+    i = cand[a]
+    cx, cy, r = _circle3(pts, i, cand[b], cand[c])
+    if r < prm.min_radius_m - prm.radius_slack_m or r > prm.max_radius_m + prm.radius_slack_m:
+        return False, 0, 0.0, 0.0, 0.0
+    # A pillar shows its convex side: the centre lies beyond the sampled point.
+    vx = view.x
+    vy = view.y
+    if (cx - vx) ** 2 + (cy - vy) ** 2 <= (pts[i, 0] - vx) ** 2 + (pts[i, 1] - vy) ** 2:
+        return False, 0, 0.0, 0.0, 0.0
+    return True, i, cx, cy, r
+
+
 @numba.njit(cache=True)
-def _refine_arc(pts, beam, usable, cx, cy, r, seed, th, max_miss, max_gap_m, sigma_floor,
-                min_inl, r_min, r_max, max_rms, min_chord, vx, vy, free_space):  # pragma: no cover
-    """Refit a circle hypothesis on its run, re-select, refit; validate.
-    → (ok, cx, cy, r, rms, chord, cov, idx)."""
-    lo, hi, cnt = _walk(pts, beam, usable, _CIRCLE, cx, cy, r, seed, th, max_miss, max_gap_m)
+def _refine_arc(pts, beam, usable, cx, cy, r, seed, prm, view):  # pragma: no cover - compiled
+    """Refit a circle hypothesis on its run, re-select, refit; validate. → (ok, row, idx)."""
+    th = prm.inlier_distance_m
+    miss = prm.max_gap_points
+    gap = prm.max_gap_m
+    min_points = max(prm.min_inliers, 3)
+    vx = view.x
+    vy = view.y
+    lo, hi, cnt = _walk(pts, beam, usable, _CIRCLE, cx, cy, r, seed, th, miss, gap)
     idx = _run_inliers(pts, usable, _CIRCLE, cx, cy, r, lo, hi, th)
     rms = 0.0
-    chord = 0.0
     cov = np.zeros((3, 3))
     for _ in range(2):
-        if idx.shape[0] < max(min_inl, 3):
-            return False, cx, cy, r, rms, chord, cov, idx
-        cx, cy, r, rms, cov, ok = _circle_fit(pts, idx, 5, th, sigma_floor)
+        if idx.shape[0] < min_points:
+            return False, _arc_row(cx, cy, r, rms, 0.0, cov), idx
+        cx, cy, r, rms, cov, ok = _circle_fit(pts, idx, 5, th, prm.noise_sigma_m)
         # Most failed hypotheses are near-straight runs whose fitted circle is far too large;
         # re-selecting its inliers does not shrink it to a pillar, so stop at once.
-        if not ok or r > 2.0 * r_max:
-            return False, cx, cy, r, rms, chord, cov, idx
+        if not ok or r > 2.0 * prm.max_radius_m:
+            return False, _arc_row(cx, cy, r, rms, 0.0, cov), idx
         s = _best_seed(pts, idx, _CIRCLE, cx, cy, r)
-        lo, hi, cnt = _walk(pts, beam, usable, _CIRCLE, cx, cy, r, s, th, max_miss, max_gap_m)
+        lo, hi, cnt = _walk(pts, beam, usable, _CIRCLE, cx, cy, r, s, th, miss, gap)
         idx = _run_inliers(pts, usable, _CIRCLE, cx, cy, r, lo, hi, th)
-    if idx.shape[0] < max(min_inl, 3):
-        return False, cx, cy, r, rms, chord, cov, idx
-    cx, cy, r, rms, cov, ok = _circle_fit(pts, idx, 5, th, sigma_floor)
+    if idx.shape[0] < min_points:
+        return False, _arc_row(cx, cy, r, rms, 0.0, cov), idx
+    cx, cy, r, rms, cov, ok = _circle_fit(pts, idx, 5, th, prm.noise_sigma_m)
     f = idx[0]
     g = idx[idx.shape[0] - 1]
     chord = np.sqrt((pts[g, 0] - pts[f, 0]) ** 2 + (pts[g, 1] - pts[f, 1]) ** 2)
@@ -338,120 +425,125 @@ def _refine_arc(pts, beam, usable, cx, cy, r, seed, th, max_miss, max_gap_m, sig
     centre_range = np.sqrt((cx - vx) ** 2 + (cy - vy) ** 2)
     ok = (
         ok
-        and r_min <= r <= r_max
-        and rms <= max_rms
-        and chord >= min_chord * 2.0 * r
+        and prm.min_radius_m <= r <= prm.max_radius_m
+        and rms <= prm.max_rms_m
+        and chord >= prm.min_chord_fraction * 2.0 * r
         and centre_range > mean_range
     )
-    if ok and free_space:
+    if ok and prm.free_space_check:
         ok = _free_space_ok(pts, beam, f, -1, cx, cy, r, vx, vy, th) and _free_space_ok(
             pts, beam, g, 1, cx, cy, r, vx, vy, th
         )
-    return ok, cx, cy, r, rms, chord, cov, idx
+    return ok, _arc_row(cx, cy, r, rms, chord, cov), idx
 
 
 @numba.njit(cache=True)
-def _ransac_arcs(  # noqa: PLR0913
-    pts, beam, avail, rand, iters, th, min_inl, r_min, r_max, r_slack, max_rms, min_chord,
-    max_count, max_attempts, window, local, max_miss, max_gap_m, sigma_floor, vx, vy,
-    labels, label_base, beam_step, free_space,
-):  # pragma: no cover - compiled
+def _arc_row(cx, cy, r, rms, chord, cov):  # pragma: no cover - compiled
+    """The result row of a circle fit: centre, radius, (zeros), rms, chord, covariance."""
+    row = np.zeros(_ARC_ROW)
+    row[0] = cx
+    row[1] = cy
+    row[2] = r
+    row[7] = rms
+    row[8] = chord
+    for p in range(3):
+        for q in range(3):
+            row[9 + 3 * p + q] = cov[p, q]
+    return row
+
+
+@numba.njit(cache=True)
+def _covers_pillar(row, count, view):  # pragma: no cover - compiled
+    """True once an arc's run covers nearly all beams a pillar of its size can return at its
+    range: no later hypothesis can explain it better, so the search may stop."""
+    if view.beam_step_rad <= 0.0:
+        return False
+    rho = np.sqrt((row[0] - view.x) ** 2 + (row[1] - view.y) ** 2)
+    r = row[2]
+    return rho > r and count >= 0.85 * 2.0 * np.arcsin(r / rho) / view.beam_step_rad
+
+
+@numba.njit(cache=True)
+def _claim_inliers(avail, labels, idx, label):  # pragma: no cover - compiled
+    """An accepted landmark's inliers leave the pool and carry its label."""
+    for k in range(idx.shape[0]):
+        avail[idx[k]] = False
+        labels[idx[k]] = label
+
+
+@numba.njit(cache=True)
+def _search(pts, beam, avail, rand, prm, view, labels, label_base):  # pragma: no cover
+    """Up to ``prm.max_count`` landmarks of ``prm.kind``, one attempt each: score
+    ``prm.iterations`` hypotheses on their contiguous runs, refit those that beat the best
+    valid one, keep the valid one with most inliers and claim its inliers. → result rows."""
     n = pts.shape[0]
-    out = np.zeros((max_count, _ARC_ROW))
+    is_line = prm.kind == _LINE
+    width = _LINE_ROW if is_line else _ARC_ROW
+    min_points = max(prm.min_inliers, 2 if is_line else 3)
+    th = prm.inlier_distance_m
+    out = np.zeros((prm.max_count, width))
     usable = np.empty(n, dtype=np.bool_)
     failed = np.zeros(n, dtype=np.int64)
     found = 0
-    for s in range(min(max_attempts, max_count)):
+    for s in range(prm.max_count):
         cand = _candidates(avail)
         m = cand.shape[0]
-        if m < max(min_inl, 3):
+        if m < min_points:
             break
-        # A run that failed the refit stays failed for the next arc: taking an accepted arc's
-        # inliers away cannot make it pass (it only shortens runs that touched that arc).
         for i in range(n):
             usable[i] = avail[i]
+            if not prm.keep_failed:
+                failed[i] = 0
         best = 0
-        bcx = bcy = br = brms = bchord = 0.0
-        bcov = np.zeros((3, 3))
+        best_row = np.zeros(width)
         best_idx = np.empty(0, dtype=np.int64)
-        for h in range(iters):
-            a = min(int(rand[s, h, 0] * m), m - 1)
-            b = _partner(a, m, rand[s, h, 1], 1, window, local)
-            c = _partner(a, m, rand[s, h, 2], -1, window, local)
-            if b == a or c == a or b == c:
+        for h in range(prm.iterations):
+            if is_line:
+                ok, i, p0, p1, p2 = _line_hypothesis(pts, cand, m, rand[s, h], prm)
+            else:
+                ok, i, p0, p1, p2 = _arc_hypothesis(pts, cand, m, rand[s, h], prm, view)
+            if not ok:
                 continue
-            i = cand[a]
-            cx, cy, r = _circle3(pts, i, cand[b], cand[c])
-            if r < r_min - r_slack or r > r_max + r_slack:
+            lo, hi, cnt = _walk(pts, beam, usable, prm.kind, p0, p1, p2, i, th,
+                                prm.max_gap_points, prm.max_gap_m)
+            # Thesis algorithm 2/3: a hypothesis with enough inliers is refit and checked; the
+            # valid one with most inliers wins. Runs that already failed at this size are skipped.
+            if cnt < prm.min_inliers or cnt <= best or cnt <= failed[i]:
                 continue
-            # A pillar shows its convex side: the centre lies beyond the sampled point.
-            if (cx - vx) ** 2 + (cy - vy) ** 2 <= (pts[i, 0] - vx) ** 2 + (pts[i, 1] - vy) ** 2:
-                continue
-            lo, hi, cnt = _walk(pts, beam, usable, _CIRCLE, cx, cy, r, i, th, max_miss, max_gap_m)
-            if cnt < min_inl or cnt <= best or cnt <= failed[i]:
-                continue
-            ok, fcx, fcy, fr, frms, fchord, fcov, idx = _refine_arc(
-                pts, beam, usable, cx, cy, r, i, th, max_miss, max_gap_m, sigma_floor, min_inl,
-                r_min, r_max, max_rms, min_chord, vx, vy, free_space,
-            )
+            if is_line:
+                ok, row, idx = _refine_line(pts, beam, usable, p0, p1, p2, i, prm)
+            else:
+                ok, row, idx = _refine_arc(pts, beam, usable, p0, p1, p2, i, prm, view)
             if not ok:
                 for k in range(lo, hi + 1):
                     failed[k] = max(failed[k], cnt)
                 continue
             if idx.shape[0] > best:
                 best = idx.shape[0]
-                bcx, bcy, br, brms, bchord, bcov, best_idx = fcx, fcy, fr, frms, fchord, fcov, idx
-                # Stop early once a run covers nearly all beams a pillar of this size can
-                # return at this range: no later hypothesis can explain it better.
-                if beam_step > 0.0:
-                    rho = np.sqrt((fcx - vx) ** 2 + (fcy - vy) ** 2)
-                    if rho > fr and best >= 0.85 * 2.0 * np.arcsin(fr / rho) / beam_step:
-                        break
+                best_row = row
+                best_idx = idx
+                if not is_line and _covers_pillar(row, best, view):
+                    break
         if best == 0:
             break
-        out[found, 0] = bcx
-        out[found, 1] = bcy
-        out[found, 2] = br
-        out[found, 7] = brms
-        out[found, 8] = bchord
-        for p in range(3):
-            for q in range(3):
-                out[found, 9 + 3 * p + q] = bcov[p, q]
-        for k in range(best_idx.shape[0]):
-            avail[best_idx[k]] = False
-            labels[best_idx[k]] = label_base + found
+        out[found] = best_row
+        _claim_inliers(avail, labels, best_idx, label_base + found)
         found += 1
     return out[:found]
 
 
-def _line_rows(points, beam_index, cfg, rng, avail, lab, label_base):
-    lc = cfg.line
-    if lc.max_count == 0 or points.shape[0] < 2:
-        return np.zeros((0, _LINE_ROW))
-    attempts = lc.max_count
-    rand = rng.random((attempts, lc.iterations, 3))
-    return _ransac_lines(
-        points, beam_index, avail, rand, lc.iterations, lc.inlier_distance_m, lc.min_inliers,
-        lc.max_length_m, lc.min_length_m, lc.max_rms_m, lc.max_count, attempts,
-        lc.sample_window_points, cfg.sampling == "local", cfg.max_gap_points, cfg.max_gap_m,
-        cfg.noise_sigma_m, lab, label_base,
-    )
+def _rows(points, beam_index, prm, rng, avail, lab, label_base, view=_NO_VIEW):
+    """Result rows of one kind's search (no random numbers drawn when nothing can be found)."""
+    width = _LINE_ROW if prm.kind == _LINE else _ARC_ROW
+    if prm.max_count == 0 or points.shape[0] < (2 if prm.kind == _LINE else 3):
+        return np.zeros((0, width))
+    rand = rng.random((prm.max_count, prm.iterations, 3))
+    return _search(points, beam_index, avail, rand, prm, view, lab, label_base)
 
 
-def _arc_rows(points, beam_index, cfg, rng, avail, lab, label_base, viewpoint, beam_step_rad):
-    ac = cfg.arc
-    if ac.max_count == 0 or points.shape[0] < 3:
-        return np.zeros((0, _ARC_ROW))
+def _view(viewpoint, beam_step_rad) -> View:
     vx, vy = (0.0, 0.0) if viewpoint is None else (float(viewpoint[0]), float(viewpoint[1]))
-    attempts = ac.max_count
-    rand = rng.random((attempts, ac.iterations, 3))
-    return _ransac_arcs(
-        points, beam_index, avail, rand, ac.iterations, ac.inlier_distance_m, ac.min_inliers,
-        ac.min_radius_m, ac.max_radius_m, ac.hypothesis_radius_slack_m, ac.max_rms_m,
-        ac.min_chord_fraction, ac.max_count, attempts, ac.sample_window_points,
-        cfg.sampling == "local", cfg.max_gap_points, cfg.max_gap_m, cfg.noise_sigma_m, vx, vy,
-        lab, label_base, abs(beam_step_rad) if beam_step_rad else 0.0, ac.free_space_check,
-    )
+    return View(vx, vy, abs(float(beam_step_rad)) if beam_step_rad else 0.0)
 
 
 @numba.njit(cache=True)
@@ -516,6 +608,16 @@ def _geometry(line_rows, arc_rows) -> tuple[NDArray[np.int64], NDArray[np.float6
     return kinds, geom
 
 
+def _detect(points, beam_index, prm, rng, available, labels, label_base, view=_NO_VIEW):
+    """One kind's search on caller-owned (or fresh) availability and label arrays."""
+    pts = np.ascontiguousarray(points, dtype=np.float64)
+    n = pts.shape[0]
+    avail = np.ones(n, dtype=np.bool_) if available is None else available
+    lab = np.full(n, -1, dtype=np.int64) if labels is None else labels
+    beam = np.ascontiguousarray(beam_index, dtype=np.int64)
+    return _rows(pts, beam, prm, rng, avail, lab, label_base, view), lab
+
+
 def detect_lines(
     points: NDArray[np.float64],
     beam_index: NDArray[np.int64],
@@ -530,12 +632,8 @@ def detect_lines(
     ``available`` (N,) bool is updated in place: inliers of accepted lines become False.
     ``labels`` (N,), if given, receives ``label_base + k`` for inliers of line k.
     """
-    pts = np.ascontiguousarray(points, dtype=np.float64)
-    n = pts.shape[0]
-    avail = np.ones(n, dtype=np.bool_) if available is None else available
-    lab = np.full(n, -1, dtype=np.int64) if labels is None else labels
-    rows = _line_rows(pts, np.ascontiguousarray(beam_index, dtype=np.int64), cfg, rng, avail,
-                      lab, label_base)
+    line_params, _ = search_params(cfg)
+    rows, lab = _detect(points, beam_index, line_params, rng, available, labels, label_base)
     return _lines_from_rows(rows, lab, label_base)
 
 
@@ -557,12 +655,9 @@ def detect_arcs(
     soon as a hypothesis covers ≥ 85 % of the beams such a pillar returns.
     ``available``/``labels`` as in :func:`detect_lines`.
     """
-    pts = np.ascontiguousarray(points, dtype=np.float64)
-    n = pts.shape[0]
-    avail = np.ones(n, dtype=np.bool_) if available is None else available
-    lab = np.full(n, -1, dtype=np.int64) if labels is None else labels
-    rows = _arc_rows(pts, np.ascontiguousarray(beam_index, dtype=np.int64), cfg, rng, avail,
-                     lab, label_base, viewpoint, beam_step_rad)
+    _, arc_params = search_params(cfg)
+    rows, lab = _detect(points, beam_index, arc_params, rng, available, labels, label_base,
+                        _view(viewpoint, beam_step_rad))
     return _arcs_from_rows(rows, lab, label_base)
 
 
@@ -584,9 +679,11 @@ def detect_landmarks(
     n = pts.shape[0]
     avail = np.ones(n, dtype=np.bool_)
     labels = np.full(n, -1, dtype=np.int64)
-    line_rows = _line_rows(pts, beam, cfg, rng, avail, labels, 0)
+    line_params, arc_params = search_params(cfg)
+    line_rows = _rows(pts, beam, line_params, rng, avail, labels, 0)
     nl = line_rows.shape[0]
-    arc_rows = _arc_rows(pts, beam, cfg, rng, avail, labels, nl, viewpoint, beam_step_rad)
+    view = _view(viewpoint, beam_step_rad)
+    arc_rows = _rows(pts, beam, arc_params, rng, avail, labels, nl, view)
     kinds, geom = _geometry(line_rows, arc_rows)
     return LandmarkSet(
         lines=_lines_from_rows(line_rows, labels, 0),
@@ -595,3 +692,4 @@ def detect_landmarks(
         kinds=kinds,
         geometry=geom,
     )
+
