@@ -27,16 +27,17 @@ import time
 import zlib
 from dataclasses import dataclass, field, replace
 from functools import cached_property
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
-from .association import LandmarkMap, transform_geometry
+from .association import Association, LandmarkMap, transform_geometry
 from .config.pipeline import PipelineConfig
 from .frames import matrix_to_rpy, rpy_to_matrix, wrap_angle
 from .fusion._so3 import exp_so3
-from .icp import KIND_LINE, IcpResult, align, align_to_landmarks, estimate_normals, sym_eig3
+from .icp import KIND_CIRCLE, KIND_LINE, IcpResult, align, align_to_landmarks, sym_eig3
 from .landmarks.ransac import detect_landmarks
 from .landmarks.types import ArcLandmark, LandmarkKind, LandmarkSet
 from .preprocess import PreprocessedScan, preprocess_scan
@@ -85,6 +86,30 @@ class StageTimings:
     association: float
     matching: float
     total: float
+
+
+class StageTimer:
+    """Wall-clock laps of one scan's stages: ``lap(stage)`` ends ``stage`` (it began where
+    the previous lap ended); a stage that never ran took 0 s."""
+
+    def __init__(self) -> None:
+        self._start = self._last = time.perf_counter()
+        self._laps: dict[str, float] = {}
+
+    def lap(self, stage: str) -> None:
+        now = time.perf_counter()
+        self._laps[stage] = now - self._last
+        self._last = now
+
+    def timings(self) -> StageTimings:
+        laps = self._laps
+        return StageTimings(
+            preprocess=laps.get("preprocess", 0.0),
+            landmarks=laps.get("landmarks", 0.0),
+            association=laps.get("association", 0.0),
+            matching=laps.get("matching", 0.0),
+            total=time.perf_counter() - self._start,
+        )
 
 
 @dataclass(frozen=True)
@@ -163,6 +188,7 @@ def measurement_from_fit(
     rpy_est: NDArray[np.float64],
     t: float,
     source: str,
+    *,
     observability_length_m: float,
     max_direction_sigma_m: float,
     systematic_sigma: NDArray[np.float64] | None = None,
@@ -220,7 +246,11 @@ def measurement_from_fit(
 
 
 class ScanMatcher:
-    """Stateful per-scanner front end: owns the landmark map, the reference and the RNG."""
+    """Stateful per-scanner front end: owns the landmark map, the reference and the RNG.
+
+    How a scan is matched is a strategy chosen once from ``icp.matching``: a
+    :class:`MapMatcher` (associate with the map, fit point-to-landmark) or a
+    :class:`ThesisMatcher` (ICP against the reference scan's landmarks, thesis 4.4.1)."""
 
     def __init__(self, cfg: PipelineConfig, rig: Rig, scanner: str) -> None:
         if scanner not in rig.scanners:
@@ -233,19 +263,12 @@ class ScanMatcher:
         )
         self._rotation_mount = self.mount.rotation
         self.rng = np.random.default_rng([cfg.landmarks.seed, zlib.crc32(scanner.encode())])
-        self.map = LandmarkMap(cfg.association)
-        self.reference_t: float | None = None
-        self._reference_points: NDArray[np.float64] | None = None
-        self._reference_tree: cKDTree | None = None
-        self._reference_normals: NDArray[np.float64] | None = None
-        self._axes = PLANE_AXES[self.projection]
-        # Shape refinement only for the horizontal scanner: in x–z the near-vertical lines the
-        # fit ignores move with sway and heading, and refining the rest did not help heave.
-        self._refines_shape = cfg.association.refine_shape and self.projection == "xy"
+        self._thesis = cfg.icp.matching == "thesis"
         self._systematic_sigma = np.array(
             [cfg.icp.systematic_sigma_m, cfg.icp.systematic_sigma_m,
              np.deg2rad(cfg.icp.systematic_sigma_deg)]
         )
+        self.reset()
 
     @property
     def has_reference(self) -> bool:
@@ -254,10 +277,11 @@ class ScanMatcher:
     def reset(self) -> None:
         """Forget the reference and the map."""
         self.map = LandmarkMap(self.cfg.association)
-        self.reference_t = None
-        self._reference_points = None
-        self._reference_tree = None
-        self._reference_normals = None
+        self.reference_t: float | None = None
+        self._matching: Matching = (
+            ThesisMatcher(self.cfg) if self._thesis
+            else MapMatcher(self.cfg, self.projection, self.map)
+        )
 
     def shift_reference(self, delta: ArrayLike) -> None:
         """Re-anchor this scanner's map by ``delta`` (2,) m in its plane axes of L (x–y or x–z).
@@ -268,85 +292,46 @@ class ScanMatcher:
         """
         d = np.asarray(delta, dtype=float).reshape(2)
         self.map.shift(d)
-        if self._reference_points is not None:
-            self._reference_points = self._reference_points + d
-            if self._reference_points.shape[0] >= 3:
-                self._reference_tree = cKDTree(self._reference_points)
+        self._matching.shift(d)
 
     # -----------------------------------------------------------------------------------
     def process(self, scan: LaserScan, prior: ScanPrior) -> ScanMatchResult:
         """Run all stages on ``scan`` with the filter's ``prior`` at ``scan.t``."""
-        t_start = time.perf_counter()
+        timer = StageTimer()
         if scan.scanner != self.scanner:
             raise ValueError(f"scan from {scan.scanner!r} given to the {self.scanner!r} matcher")
         is_reference = not self.has_reference
-        rpy = _vec3(prior.rpy).copy()
-        position = _vec3(prior.position)
-        if is_reference and not prior.reference_from_prior:
-            rpy[2] = 0.0
-            position = np.zeros(3)
-        icfg = self.cfg.icp
-        pcfg = self.cfg.preprocess
-        dyn = (
-            self.map.extent(pcfg.dynamic_box_margin_m)
-            if pcfg.dynamic_box and not is_reference
-            else None
-        )
-        pre = preprocess_scan(
-            scan,
-            self.mount,
-            pcfg,
-            self.projection,
-            rpy,
-            position,
-            prior.velocity,
-            prior.angular_rate,
-            dynamic_box=dyn,
-            rotation_mount=self._rotation_mount,
-        )
-        t_pre = time.perf_counter()
+        position, rpy = self._scan_pose(prior, is_reference)
+        pre = self._preprocess(scan, prior, position, rpy, is_reference)
+        timer.lap("preprocess")
         viewpoint = scanner_origin_in_plane(self.mount, rpy, self.projection)
         dets = detect_landmarks(
             pre.points, pre.beam_index, self.cfg.landmarks, self.rng, viewpoint, scan.step_rad
         )
-        t_lm = time.perf_counter()
+        timer.lap("landmarks")
         seed_t = plane_position(position, self.projection)
         beam_dt = abs(scan.step_rad) / (2.0 * np.pi * scan.scan_rate_hz)
         map_t = map_prior = None
         if is_reference:
             if not dets.all:
-                return self._result(pre, dets, None, "no_reference", False,
-                                    [-1] * len(dets.kinds), None, _NO_DIRS,
-                                    (t_start, t_pre, t_lm, t_lm, t_lm), rpy)
+                return self._result(pre, dets, rpy, timer, status="no_reference")
             self._set_reference(pre, dets, seed_t, scan.t)
+            # The map describes the instant its landmark points were seen, on average.
             offset = beam_dt * float(np.mean(pre.beam_index[dets.labels >= 0]))
             map_t = scan.t + offset
             map_prior = _pose_after(position, rpy, prior, offset)
-        assoc = None
-        mean_beam = None
-        if icfg.matching == "thesis":
-            t_as = time.perf_counter()
-            fit, status = self._match_thesis(pre, dets, seed_t)
-            pairs: tuple[tuple[int, int], ...] = ()
-        else:
-            assoc, _ = self.map.associate(dets, seed_t, 0.0)
-            pairs = assoc.pairs
-            t_as = time.perf_counter()
-            fit, status, mean_beam = self._match_map(pre, dets, assoc.pairs, seed_t)
+        assoc = self._matching.associate(dets, seed_t)
+        timer.lap("association")
+        fit, status, mean_beam = self._matching.fit(pre, dets, assoc, seed_t)
         measurement, dropped = None, _NO_DIRS
         if fit is not None:
-            measurement, dropped = measurement_from_fit(
-                fit, self.projection, rpy, scan.t, self.scanner,
-                icfg.observability_length_m, icfg.max_direction_sigma_m, self._systematic_sigma,
-            )
+            measurement, dropped = self._measurement(fit, scan.t, rpy)
             if measurement is None:
                 status = "no_match"
             elif mean_beam is not None:
                 measurement = _restamp(measurement, position, rpy, prior, beam_dt * mean_beam)
-        t_match = time.perf_counter()
-        ids = [-1] * len(dets.kinds)
-        for i, j in pairs:
-            ids[i] = self.map.landmarks[j].id  # before the update may drop landmarks
+        timer.lap("matching")
+        ids = self._map_ids(dets, assoc)  # before the update may drop landmarks
         if assoc is not None and fit is not None and not is_reference:
             self.map.update(dets, assoc, fit.translation, fit.angle, scan.t, prior.converged,
                             fit.landmark_residuals,
@@ -354,30 +339,159 @@ class ScanMatcher:
                             and fit.converged)
         if is_reference and status == "ok":
             status = "reference"
-        res = self._result(pre, dets, measurement, status, is_reference, ids, fit, dropped,
-                           (t_start, t_pre, t_lm, t_as, t_match), rpy)
-        if map_t is not None and res.is_reference:
-            res = replace(res, map_t=map_t, map_prior_pose=map_prior)
-        return res
+        return self._result(pre, dets, rpy, timer, status=status, measurement=measurement,
+                            is_reference=is_reference, ids=ids, fit=fit, dropped=dropped,
+                            map_t=map_t, map_prior_pose=map_prior)
 
     # -----------------------------------------------------------------------------------
+    @property
+    def _refines_shape(self) -> bool:
+        # Shape refinement only for the horizontal scanner: in x–z the near-vertical lines the
+        # fit ignores move with sway and heading, and refining the rest did not help heave.
+        return self.cfg.association.refine_shape and self.projection == "xy"
+
+    def _scan_pose(
+        self, prior: ScanPrior, is_reference: bool
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The (position, rpy) the scan is levelled and seeded with: the prior's, or for a
+        reference scan the origin with the prior's roll and pitch (unless
+        ``reference_from_prior``)."""
+        rpy = _vec3(prior.rpy).copy()
+        position = _vec3(prior.position)
+        if is_reference and not prior.reference_from_prior:
+            rpy[2] = 0.0
+            position = np.zeros(3)
+        return position, rpy
+
+    def _preprocess(
+        self,
+        scan: LaserScan,
+        prior: ScanPrior,
+        position: NDArray[np.float64],
+        rpy: NDArray[np.float64],
+        is_reference: bool,
+    ) -> PreprocessedScan:
+        pcfg = self.cfg.preprocess
+        dyn = (
+            self.map.extent(pcfg.dynamic_box_margin_m)
+            if pcfg.dynamic_box and not is_reference
+            else None
+        )
+        return preprocess_scan(
+            scan, self.mount, pcfg, self.projection, rpy, position,
+            prior.velocity, prior.angular_rate,
+            dynamic_box=dyn, rotation_mount=self._rotation_mount,
+        )
+
     def _set_reference(self, pre: PreprocessedScan, dets: LandmarkSet, seed_t, t: float) -> None:
         self.reference_t = t
         self.map.initialise(dets, seed_t, 0.0)
-        inl = dets.labels >= 0
-        self._reference_points = pre.points[inl] + seed_t
-        if self._reference_points.shape[0] >= 3:
-            self._reference_tree = cKDTree(self._reference_points)
-            self._reference_normals = estimate_normals(
-                self._reference_points, tree=self._reference_tree
-            )
+        self._matching.set_reference(pre, dets, seed_t)
 
-    def _match_map(self, pre: PreprocessedScan, dets: LandmarkSet, pairs, seed_t):
+    def _measurement(
+        self, fit: IcpResult, t: float, rpy: NDArray[np.float64]
+    ) -> tuple[PoseMeasurement | None, NDArray[np.float64]]:
+        icfg = self.cfg.icp
+        return measurement_from_fit(
+            fit, self.projection, rpy, t, self.scanner,
+            observability_length_m=icfg.observability_length_m,
+            max_direction_sigma_m=icfg.max_direction_sigma_m,
+            systematic_sigma=self._systematic_sigma,
+        )
+
+    def _map_ids(self, dets: LandmarkSet, assoc: Association | None) -> list[int]:
+        """Per detection: the id of its map landmark, or −1."""
+        ids = [-1] * len(dets.kinds)
+        for i, j in assoc.pairs if assoc is not None else ():
+            ids[i] = self.map.landmarks[j].id
+        return ids
+
+    def _result(
+        self,
+        pre: PreprocessedScan,
+        dets: LandmarkSet,
+        rpy: NDArray[np.float64],
+        timer: StageTimer,
+        *,
+        status: str,
+        measurement: PoseMeasurement | None = None,
+        is_reference: bool = False,
+        ids: list[int] | None = None,
+        fit: IcpResult | None = None,
+        dropped: NDArray[np.float64] = _NO_DIRS,
+        map_t: float | None = None,
+        map_prior_pose: NDArray[np.float64] | None = None,
+    ) -> ScanMatchResult:
+        is_reference = is_reference and status in ("reference", "ok")
+        return ScanMatchResult(
+            t=pre.t,
+            scanner=self.scanner,
+            projection=self.projection,
+            measurement=measurement,
+            is_reference=is_reference,
+            status=status,
+            detections=dets,
+            map_ids=tuple(ids if ids is not None else [-1] * len(dets.kinds)),
+            points_levelled=pre.points,
+            points_levelled_3d=pre.points_levelled_3d,
+            rpy_used=rpy,
+            alignment=fit,
+            residual_m=fit.rmse if fit is not None else float("nan"),
+            n_inliers=fit.n_inliers if fit is not None else 0,
+            landmarks_used=fit.landmarks_used if fit is not None else 0,
+            dropped_directions=dropped,
+            timings=timer.timings(),
+            map_t=map_t if is_reference else None,
+            map_prior_pose=map_prior_pose if is_reference else None,
+        )
+
+
+class Matching(Protocol):
+    """How a :class:`ScanMatcher` turns one scan's detections into a 2-D fit."""
+
+    def set_reference(self, pre: PreprocessedScan, dets: LandmarkSet, seed_t) -> None:
+        """The reference scan (its detections at ``seed_t`` in L's plane)."""
+
+    def shift(self, delta: NDArray[np.float64]) -> None:
+        """The reference moved by ``delta`` (2,) m (see :meth:`ScanMatcher.shift_reference`)."""
+
+    def associate(self, dets: LandmarkSet, seed_t) -> Association | None:
+        """Detections paired with map landmarks at the predicted pose (None: no pairing)."""
+
+    def fit(
+        self, pre: PreprocessedScan, dets: LandmarkSet, assoc: Association | None, seed_t
+    ) -> tuple[IcpResult | None, str, float | None]:
+        """The fit (or None), its status and the mean beam index of its points (None: the
+        fit is stamped at the first beam)."""
+
+
+class MapMatcher:
+    """Default matching: associate detections with the landmark map at the predicted pose,
+    then fit the scan's points to their map landmarks (:func:`lru_core.icp.align_to_landmarks`)."""
+
+    def __init__(self, cfg: PipelineConfig, projection: Projection, landmark_map: LandmarkMap):
+        self.cfg = cfg
+        self.projection = projection
+        self.map = landmark_map
+
+    def set_reference(self, pre: PreprocessedScan, dets: LandmarkSet, seed_t) -> None:
+        """Nothing beyond the map, which the :class:`ScanMatcher` initialises."""
+
+    def shift(self, delta: NDArray[np.float64]) -> None:
+        """Nothing beyond the map, which the :class:`ScanMatcher` shifts."""
+
+    def associate(self, dets: LandmarkSet, seed_t) -> Association:
+        assoc, _ = self.map.associate(dets, seed_t, 0.0)
+        return assoc
+
+    def fit(
+        self, pre: PreprocessedScan, dets: LandmarkSet, assoc: Association | None, seed_t
+    ) -> tuple[IcpResult | None, str, float | None]:
         """The point-to-landmark fit, its status and the mean beam index of its points."""
-        if not pairs:
+        if assoc is None or not assoc.pairs:
             return None, "no_match", None
         lut = np.full(len(dets.all) + 1, -1, dtype=np.int64)
-        for i, j in pairs:
+        for i, j in assoc.pairs:
             lut[i] = j
         point_map = lut[dets.labels]  # labels == −1 picks lut[−1] == −1
         kinds, geom = self.map.arrays()
@@ -400,63 +514,75 @@ class ScanMatcher:
         )
         return fit, "ok", float(np.mean(pre.beam_index[sel]))
 
-    def _match_thesis(self, pre: PreprocessedScan, dets: LandmarkSet, seed_t):
-        """Thesis section 4.4.1 / algorithm 5: ICP of all inliers against the reference scan's
-        landmarks, seeded with the prediction. With the 7 cm rule on, a result that lands
-        ``fixed_jump_m`` or more from the prediction on an axis is recomputed with only the
-        lines (if the number of arcs differs from the reference) or only the arcs (if the
-        number of lines differs); the fallback is kept only if it passes. Whether a failing
-        result is used is the filter's decision (same comparison, see ThesisWienerKf)."""
-        ref = _thesis_reference(self, pre, dets)  # first call after a new reference: its own
+
+class ThesisMatcher:
+    """Thesis section 4.4.1 / algorithm 5: ICP of all inliers against the reference scan's
+    landmarks, seeded with the prediction. It owns that reference (:class:`_ThesisReference`,
+    made from the reference scan's detections)."""
+
+    def __init__(self, cfg: PipelineConfig) -> None:
+        self.cfg = cfg
+        self._reference: _ThesisReference | None = None
+        self._anchor: NDArray[np.float64] | None = None
+        """Where the reference's first inlier is now (it follows :meth:`shift`)."""
+
+    def set_reference(self, pre: PreprocessedScan, dets: LandmarkSet, seed_t) -> None:
+        inliers = dets.labels >= 0
+        points = pre.points[inliers] + seed_t
+        self._anchor = points[0].copy() if points.shape[0] else None
+        self._reference = (
+            _thesis_reference(pre, dets, points[0] - pre.points[inliers][0], points[0])
+            if points.shape[0] >= 3 else None
+        )
+
+    def shift(self, delta: NDArray[np.float64]) -> None:
+        if self._anchor is not None:
+            self._anchor = self._anchor + delta
+
+    def associate(self, dets: LandmarkSet, seed_t) -> None:
+        """The thesis matching pairs nothing: ICP finds the nearest reference points."""
+        return None
+
+    def fit(
+        self, pre: PreprocessedScan, dets: LandmarkSet, assoc: Association | None, seed_t
+    ) -> tuple[IcpResult | None, str, float | None]:
+        """With the 7 cm rule on, a result that lands ``fixed_jump_m`` or more from the
+        prediction on an axis is recomputed with only the lines (if the number of arcs differs
+        from the reference) or only the arcs (if the number of lines differs); the fallback
+        is kept only if it passes. Whether a failing result is used is the filter's decision
+        (same comparison, see ThesisWienerKf). The fit is stamped at the first beam."""
+        ref = self._moved_reference()
         inl = dets.labels >= 0
         if ref is None or np.count_nonzero(inl) < self.cfg.icp.min_points:
-            return None, "too_few_points"
+            return None, "too_few_points", None
         fit = align(pre.points[inl], ref.points, (seed_t, 0.0), self.cfg.icp,
                     target_normals=ref.normals, target_tree=ref.tree)
         jump = self.cfg.fusion.gate.fixed_jump_m
         if self.cfg.fusion.thesis.gate_mode != "fixed_7cm" or _thesis_passes(fit, seed_t, jump):
-            return fit, "ok"
+            return fit, "ok", None
         kind = _thesis_fallback_kind(dets, ref)
         if kind is None:
-            return fit, "ok"
+            return fit, "ok", None
         sel = inl.copy()
         sel[inl] = dets.kinds[dets.labels[inl]] == kind
         ref_sel = ref.kinds == kind
         if min(np.count_nonzero(sel), np.count_nonzero(ref_sel)) < self.cfg.icp.min_points:
-            return fit, "ok"
+            return fit, "ok", None
         retry = align(pre.points[sel], ref.points[ref_sel], (seed_t, 0.0), self.cfg.icp,
                       target_normals=ref.normals[ref_sel])
-        return (retry, "ok") if _thesis_passes(retry, seed_t, jump) else (fit, "ok")
+        return (retry, "ok", None) if _thesis_passes(retry, seed_t, jump) else (fit, "ok", None)
 
-    def _result(self, pre, dets, measurement, status, is_reference, ids, fit, dropped,
-                stamps, rpy) -> ScanMatchResult:
-        t_start, t_pre, t_lm, t_as, t_match = stamps
-        t_end = time.perf_counter()
-        return ScanMatchResult(
-            t=pre.t,
-            scanner=self.scanner,
-            projection=self.projection,
-            measurement=measurement,
-            is_reference=is_reference and status in ("reference", "ok"),
-            status=status,
-            detections=dets,
-            map_ids=tuple(ids),
-            points_levelled=pre.points,
-            points_levelled_3d=pre.points_levelled_3d,
-            rpy_used=rpy,
-            alignment=fit,
-            residual_m=fit.rmse if fit is not None else float("nan"),
-            n_inliers=fit.n_inliers if fit is not None else 0,
-            landmarks_used=fit.landmarks_used if fit is not None else 0,
-            dropped_directions=dropped,
-            timings=StageTimings(
-                preprocess=t_pre - t_start,
-                landmarks=t_lm - t_pre,
-                association=t_as - t_lm,
-                matching=t_match - t_as,
-                total=t_end - t_start,
-            ),
-        )
+    def _moved_reference(self) -> _ThesisReference | None:
+        """The reference, moved to follow :meth:`shift` since it was last used."""
+        ref = self._reference
+        if ref is None or self._anchor is None:
+            return ref
+        shift = self._anchor - ref.anchor
+        if np.any(shift != 0.0):
+            moved = ref.points + shift
+            ref = replace(ref, anchor=self._anchor.copy(), points=moved, tree=cKDTree(moved))
+            self._reference = ref
+        return ref
 
 
 def _pose_after(
@@ -546,10 +672,8 @@ line or circle keep walls usable while the matching stays point-to-point."""
 class _ThesisReference:
     """The reference scan's landmarks as the thesis matching uses them."""
 
-    t: float
-    """Reference time, s (the cache key)."""
     anchor: NDArray[np.float64]
-    """(2,) first row of the matcher's reference points when built (follows shifts)."""
+    """(2,) where the reference scan's first inlier was when these points were placed."""
     points: NDArray[np.float64]
     """(M, 2) 2 mm samples of each refit line / circle over its inliers' extent, in the plane
     of L, m."""
@@ -564,32 +688,17 @@ class _ThesisReference:
 
 def _kind_counts(kinds: NDArray[np.int64]) -> tuple[int, int]:
     """(lines, arcs) among landmark kinds."""
-    from .icp import KIND_LINE
-
     n_lines = int(np.count_nonzero(kinds == KIND_LINE))
     return n_lines, int(kinds.shape[0]) - n_lines
 
 
 def _thesis_reference(
-    matcher: ScanMatcher, pre: PreprocessedScan, dets: LandmarkSet
-) -> _ThesisReference | None:
-    """The thesis reference, built from ``dets`` on the first thesis match after a new
-    reference (that match is the reference scan itself); None without reference points."""
-    from .icp import KIND_LINE
-
-    ref_points = matcher._reference_points  # noqa: SLF001 - same class, thesis-only helper
-    if matcher.reference_t is None or ref_points is None or ref_points.shape[0] < 3:
-        return None
-    ref = getattr(matcher, "_thesis_ref", None)
-    if ref is not None and ref.t == matcher.reference_t:
-        shift = ref_points[0] - ref.anchor
-        if np.any(shift != 0.0):  # shift_reference moved the reference
-            moved = ref.points + shift
-            ref = _ThesisReference(ref.t, ref_points[0].copy(), moved, ref.normals, ref.kinds,
-                                   cKDTree(moved), ref.n_lines, ref.n_arcs)
-            matcher._thesis_ref = ref  # noqa: SLF001
-        return ref
-    offset = ref_points[0] - pre.points[dets.labels >= 0][0]
+    pre: PreprocessedScan,
+    dets: LandmarkSet,
+    offset: NDArray[np.float64],
+    anchor: NDArray[np.float64],
+) -> _ThesisReference:
+    """The reference scan's detections as samples, moved by ``offset`` (2,) into L's plane."""
     pts, nrm, kinds = [], [], []
     g = dets.geometry
     for i in range(g.shape[0]):
@@ -609,13 +718,11 @@ def _thesis_reference(
         kinds.append(np.full(p.shape[0], dets.kinds[i], dtype=np.int64))
     points = np.concatenate(pts)
     n_lines, n_arcs = _kind_counts(dets.kinds)
-    ref = _ThesisReference(
-        t=float(matcher.reference_t), anchor=ref_points[0].copy(), points=points,
+    return _ThesisReference(
+        anchor=anchor.copy(), points=points,
         normals=np.ascontiguousarray(np.concatenate(nrm)), kinds=np.concatenate(kinds),
         tree=cKDTree(points), n_lines=n_lines, n_arcs=n_arcs,
     )
-    matcher._thesis_ref = ref  # noqa: SLF001 - thesis-only cache on the matcher
-    return ref
 
 
 def _thesis_passes(fit: IcpResult, seed_t: NDArray[np.float64], jump_m: float) -> bool:
@@ -626,8 +733,6 @@ def _thesis_passes(fit: IcpResult, seed_t: NDArray[np.float64], jump_m: float) -
 def _thesis_fallback_kind(dets: LandmarkSet, ref: _ThesisReference) -> int | None:
     """Algorithm 5's fallback: only lines if the arc count differs from the reference, only
     arcs if the line count differs; None if both or neither differ (keep the result)."""
-    from .icp import KIND_CIRCLE, KIND_LINE
-
     n_lines, n_arcs = _kind_counts(dets.kinds)
     lines_differ, arcs_differ = n_lines != ref.n_lines, n_arcs != ref.n_arcs
     if arcs_differ and not lines_differ:

@@ -63,7 +63,7 @@ def test_reference_shift_moves_the_thesis_reference_too() -> None:
 def test_fallback_kind_follows_algorithm_5() -> None:
     from lru_core.scan_matching import _thesis_fallback_kind, _ThesisReference
 
-    ref = _ThesisReference(0.0, np.zeros(2), np.zeros((3, 2)), np.zeros((3, 2)),
+    ref = _ThesisReference(np.zeros(2), np.zeros((3, 2)), np.zeros((3, 2)),
                            np.zeros(3, np.int64), None, n_lines=2, n_arcs=1)
 
     class Dets:
