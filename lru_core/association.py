@@ -23,7 +23,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .config.association import AssociationConfig
-from .icp import KIND_CIRCLE, KIND_LINE
+from .landmarks.geometry import (
+    CX, CY, KIND_ARC, KIND_LINE, NX, NY, OFFSET, RADIUS, ROW_SIZE, S_MAX, S_MIN, TX, TY,
+    CENTRE, NORMAL, TANGENT, kind_code, line_point, segment_ends,
+)
 from .landmarks.types import LandmarkKind, LandmarkSet
 
 
@@ -73,19 +76,17 @@ def transform_geometry(geom, kinds, tx, ty, phi):  # pragma: no cover - compiled
     out = np.zeros_like(geom)
     for k in range(geom.shape[0]):
         g = geom[k]
-        if kinds[k] == 0:
-            out[k, 0] = c * g[0] - s * g[1] + tx
-            out[k, 1] = s * g[0] + c * g[1] + ty
-            out[k, 2] = g[2]
+        if kinds[k] == KIND_ARC:
+            out[k, CX] = c * g[CX] - s * g[CY] + tx
+            out[k, CY] = s * g[CX] + c * g[CY] + ty
+            out[k, RADIUS] = g[RADIUS]
             continue
-        nx = c * g[0] - s * g[1]
-        ny = s * g[0] + c * g[1]
-        d = g[2] + nx * tx + ny * ty
+        nx = c * g[NX] - s * g[NY]
+        ny = s * g[NX] + c * g[NY]
+        d = g[OFFSET] + nx * tx + ny * ty
         # Segment ends, moved.
-        ax = g[2] * g[0] + g[5] * g[3]
-        ay = g[2] * g[1] + g[5] * g[4]
-        bx = g[2] * g[0] + g[6] * g[3]
-        by = g[2] * g[1] + g[6] * g[4]
+        ax, ay = line_point(g, g[S_MIN])
+        bx, by = line_point(g, g[S_MAX])
         ax, ay = c * ax - s * ay + tx, s * ax + c * ay + ty
         bx, by = c * bx - s * by + tx, s * bx + c * by + ty
         if d < 0.0:
@@ -96,13 +97,13 @@ def transform_geometry(geom, kinds, tx, ty, phi):  # pragma: no cover - compiled
         t1 = -nx
         sa = t0 * ax + t1 * ay
         sb = t0 * bx + t1 * by
-        out[k, 0] = nx
-        out[k, 1] = ny
-        out[k, 2] = d
-        out[k, 3] = t0
-        out[k, 4] = t1
-        out[k, 5] = min(sa, sb)
-        out[k, 6] = max(sa, sb)
+        out[k, NX] = nx
+        out[k, NY] = ny
+        out[k, OFFSET] = d
+        out[k, TX] = t0
+        out[k, TY] = t1
+        out[k, S_MIN] = min(sa, sb)
+        out[k, S_MAX] = max(sa, sb)
     return out
 
 
@@ -120,32 +121,31 @@ def _cost_matrix(rows, kinds, mgeom, mkinds, arc_gate, radius_gate, cos_gate, an
             if kinds[i] != mkinds[j]:
                 continue
             g = mgeom[j]
-            if kinds[i] == 0:
-                if abs(r[2] - g[2]) > radius_gate:
+            if kinds[i] == KIND_ARC:
+                if abs(r[RADIUS] - g[RADIUS]) > radius_gate:
                     continue
-                d2 = (r[0] - g[0]) ** 2 + (r[1] - g[1]) ** 2
+                d2 = (r[CX] - g[CX]) ** 2 + (r[CY] - g[CY]) ** 2
                 cost[i, j] = d2 / (arc_gate * arc_gate)
                 continue
-            cos_a = r[0] * g[0] + r[1] * g[1]
+            cos_a = r[NX] * g[NX] + r[NY] * g[NY]
             if cos_a < cos_gate:
                 continue
-            d_off = r[2] - g[2]
+            d_off = r[OFFSET] - g[OFFSET]
             if abs(d_off) > offset_gate:
                 continue
-            ex0 = r[2] * r[0] + r[5] * r[3]
-            ey0 = r[2] * r[1] + r[5] * r[4]
-            ex1 = r[2] * r[0] + r[6] * r[3]
-            ey1 = r[2] * r[1] + r[6] * r[4]
-            s0 = g[3] * ex0 + g[4] * ey0
-            s1 = g[3] * ex1 + g[4] * ey1
+            # The detection's extent along the map line.
+            ex0, ey0 = line_point(r, r[S_MIN])
+            ex1, ey1 = line_point(r, r[S_MAX])
+            s0 = g[TX] * ex0 + g[TY] * ey0
+            s1 = g[TX] * ex1 + g[TY] * ey1
             lo = min(s0, s1)
             hi = max(s0, s1)
-            if hi < g[5] - margin or lo > g[6] + margin:
+            if hi < g[S_MIN] - margin or lo > g[S_MAX] + margin:
                 continue
             ang = np.arccos(min(1.0, cos_a)) / angle_gate
             # Collinear pieces of one wall tie on angle and offset: prefer the best overlap.
-            overlap = min(hi, g[6]) - max(lo, g[5])
-            shorter = max(min(hi - lo, g[6] - g[5]), 1e-9)
+            overlap = min(hi, g[S_MAX]) - max(lo, g[S_MIN])
+            shorter = max(min(hi - lo, g[S_MAX] - g[S_MIN]), 1e-9)
             miss = 1.0 - max(0.0, min(1.0, overlap / shorter))
             cost[i, j] = ang * ang + (d_off / offset_gate) ** 2 + 0.5 * miss
     return cost
@@ -158,7 +158,11 @@ def _refined_geometry(geom, obs, arc, gains, weight, eye):  # pragma: no cover -
     :meth:`LandmarkMap.refine_shape`). Each landmark stands for 3 virtual points of weight
     ``weight/3``: a line's at its observed extent's middle and ±half/√3 (the spread of evenly
     spaced points), a pillar's on its side facing ``eye`` at 0 and ±45° (cos-weighted beam
-    density)."""
+    density).
+
+    One long kernel on purpose: the virtual points, their normal equations and the
+    corrected rows share per-landmark scratch that separate compiled calls would pass
+    back and forth."""
     nk = geom.shape[0]
     np_ = 3 * nk
     px = np.empty(np_)
@@ -189,17 +193,16 @@ def _refined_geometry(geom, obs, arc, gains, weight, eye):  # pragma: no cover -
             step[k, 0] = gains[k] * (o[0] - g[0])
             step[k, 1] = gains[k] * (o[1] - g[1])
         else:
-            lo = max(o[5], g[5])
-            hi = min(o[6], g[6])
+            lo = max(o[S_MIN], g[S_MIN])
+            hi = min(o[S_MAX], g[S_MAX])
             if hi <= lo:
-                lo = g[5]
-                hi = g[6]
+                lo = g[S_MIN]
+                hi = g[S_MAX]
             mid = 0.5 * (lo + hi)
             half = 0.5 * (hi - lo) / np.sqrt(3.0)
             for m in range(3):
                 sm = mid + (m - 1) * half
-                px[3 * k + m] = g[2] * g[0] + sm * g[3]
-                py[3 * k + m] = g[2] * g[1] + sm * g[4]
+                px[3 * k + m], py[3 * k + m] = line_point(g, sm)
                 nx[3 * k + m] = g[0]
                 ny[3 * k + m] = g[1]
             d_angle = np.arctan2(g[0] * o[1] - g[1] * o[0], g[0] * o[0] + g[1] * o[1])
@@ -248,8 +251,10 @@ def _refined_geometry(geom, obs, arc, gains, weight, eye):  # pragma: no cover -
         n1 = s * g[0] + c * g[1]
         t0 = n1
         t1 = -n0
-        sa = (g[2] * g[0] + g[5] * g[3]) * t0 + (g[2] * g[1] + g[5] * g[4]) * t1
-        sb = (g[2] * g[0] + g[6] * g[3]) * t0 + (g[2] * g[1] + g[6] * g[4]) * t1
+        ax, ay = line_point(g, g[S_MIN])
+        bx, by = line_point(g, g[S_MAX])
+        sa = ax * t0 + ay * t1
+        sb = bx * t0 + by * t1
         out[k, 0] = n0
         out[k, 1] = n1
         out[k, 2] = g[2] + d_step
@@ -309,27 +314,23 @@ class LandmarkMap:
         for item in [*self.landmarks, *self._candidates]:
             g = item.geometry.copy()
             if item.kind is LandmarkKind.ARC:
-                g[:2] += d
+                g[CENTRE] += d
             else:
-                g[2] += float(g[:2] @ d)
-                along = float(g[3:5] @ d)
-                g[5] += along
-                g[6] += along
+                g[OFFSET] += float(g[NORMAL] @ d)
+                along = float(g[TANGENT] @ d)
+                g[S_MIN] += along
+                g[S_MAX] += along
             item.geometry = g
         self._arrays = None
 
     def arrays(self) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
         """``(kinds (K,), geometry (K, 7))`` for :func:`lru_core.icp.align_to_landmarks`."""
         if self._arrays is None:
-            kinds = np.array(
-                [KIND_CIRCLE if lm.kind is LandmarkKind.ARC else KIND_LINE
-                 for lm in self.landmarks],
-                dtype=np.int64,
-            )
+            kinds = np.array([kind_code(lm.kind) for lm in self.landmarks], dtype=np.int64)
             geom = (
                 np.stack([lm.geometry for lm in self.landmarks])
                 if self.landmarks
-                else np.zeros((0, 7))
+                else np.zeros((0, ROW_SIZE))
             )
             self._arrays = (kinds, geom)
         return self._arrays
@@ -342,10 +343,9 @@ class LandmarkMap:
         for lm in self.landmarks:
             g = lm.geometry
             if lm.kind is LandmarkKind.ARC:
-                pts += [g[:2] - g[2], g[:2] + g[2]]
+                pts += [g[CENTRE] - g[RADIUS], g[CENTRE] + g[RADIUS]]
             else:
-                n, t = g[:2], g[3:5]
-                pts += [g[2] * n + g[5] * t, g[2] * n + g[6] * t]
+                pts += list(segment_ends(g))
         p = np.array(pts)
         lo, hi = p.min(axis=0) - margin, p.max(axis=0) + margin
         return (float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1]))
@@ -429,11 +429,10 @@ class LandmarkMap:
             if converged and lm.kind is LandmarkKind.LINE:
                 row = rows[i]
                 g = lm.geometry
-                ends = (row[2] * row[:2] + row[5] * row[3:5], row[2] * row[:2] + row[6] * row[3:5])
-                s = [float(g[3] * e[0] + g[4] * e[1]) for e in ends]
-                if min(s) < g[5] or max(s) > g[6]:
+                s = [float(g[TX] * e[0] + g[TY] * e[1]) for e in segment_ends(row)]
+                if min(s) < g[S_MIN] or max(s) > g[S_MAX]:
                     g = g.copy()
-                    g[5], g[6] = min(g[5], min(s)), max(g[6], max(s))
+                    g[S_MIN], g[S_MAX] = min(g[S_MIN], min(s)), max(g[S_MAX], max(s))
                     lm.geometry = g
                     self._arrays = None
         for j in association.missed:
@@ -523,18 +522,24 @@ class LandmarkMap:
                 continue
             g = c.geometry
             if det.kind is LandmarkKind.ARC:
-                close = np.hypot(row[0] - g[0], row[1] - g[1]) < gate and abs(row[2] - g[2]) < gate
+                close = (
+                    np.hypot(row[CX] - g[CX], row[CY] - g[CY]) < gate
+                    and abs(row[RADIUS] - g[RADIUS]) < gate
+                )
             else:
-                close = row[:2] @ g[:2] > self._cos_gate and abs(row[2] - g[2]) < gate
+                close = (
+                    row[NORMAL] @ g[NORMAL] > self._cos_gate
+                    and abs(row[OFFSET] - g[OFFSET]) < gate
+                )
             if close:
                 w = 1.0 / (c.count + 1)
                 new = g.copy()
                 new[:3] = (1 - w) * g[:3] + w * row[:3]
                 if det.kind is LandmarkKind.LINE:
-                    n = new[:2] / np.hypot(*new[:2])
-                    new[:2] = n
-                    new[3:5] = (n[1], -n[0])
-                    new[5], new[6] = min(g[5], row[5]), max(g[6], row[6])
+                    n = new[NORMAL] / np.hypot(*new[NORMAL])
+                    new[NORMAL] = n
+                    new[TANGENT] = (n[1], -n[0])
+                    new[S_MIN], new[S_MAX] = min(g[S_MIN], row[S_MIN]), max(g[S_MAX], row[S_MAX])
                 c.geometry = new
                 c.count += 1
                 c.last_scan = self._scan_count
@@ -546,7 +551,7 @@ class LandmarkMap:
         if geom.shape[0] == 0:
             return False
         cfg = self.cfg
-        kind = np.array([KIND_CIRCLE if c.kind is LandmarkKind.ARC else KIND_LINE])
+        kind = np.array([kind_code(c.kind)])
         cost = _cost_matrix(
             c.geometry[None, :], kind, geom, kinds, 2 * cfg.arc_gate_m, 2 * cfg.arc_radius_gate_m,
             self._cos_gate, np.deg2rad(cfg.line_angle_gate_deg), 2 * cfg.line_offset_gate_m,

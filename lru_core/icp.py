@@ -33,11 +33,9 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
 from .config.icp import IcpConfig
-
-KIND_CIRCLE = 0
-"""Landmark geometry row ``[c_x, c_y, r, 0, 0, 0, 0]``."""
-KIND_LINE = 1
-"""Landmark geometry row ``[n_x, n_y, d, t_x, t_y, s_min, s_max]`` (extent along t, m)."""
+from .landmarks.geometry import (
+    CX, CY, KIND_ARC, NX, NY, OFFSET, RADIUS, ROW_SIZE, S_MAX, S_MIN, TX, TY,
+)
 
 _LOSS = {"none": 0, "huber": 1, "cauchy": 2}
 
@@ -230,23 +228,7 @@ def align(
             it -= 1
             break
         mv, q, nv = moved[valid], tgt[nn[valid]], normals[nn[valid]]
-        if method == "point_to_point":
-            w = _robust_weights(dist[valid], cfg)
-            d_rot, d_t = rigid_fit_svd(mv, q, w)
-            d_phi = float(np.arctan2(d_rot[1, 0], d_rot[0, 0]))
-        elif method == "point_to_line":
-            e = np.einsum("ij,ij->i", mv - q, nv)
-            w = _robust_weights(e, cfg)
-            jac = np.column_stack([nv, nv[:, 1] * mv[:, 0] - nv[:, 0] * mv[:, 1]])
-            a = (jac * w[:, None]).T @ jac
-            g = (jac * w[:, None]).T @ e
-            step = _pinv_step(a, g, cfg.observability_length_m)
-            d_phi = float(step[2])
-            c, s = np.cos(d_phi), np.sin(d_phi)
-            d_rot = np.array([[c, -s], [s, c]])
-            d_t = step[:2]
-        else:
-            raise IcpError(f"unknown ICP method {method!r}")
+        d_rot, d_t, d_phi = _icp_step(method, mv, q, nv, dist[valid], cfg)
         rot = d_rot @ rot
         t = d_rot @ t + d_t
         if (
@@ -262,9 +244,7 @@ def align(
     dist, nn = tree.query(moved, distance_upper_bound=cfg.max_correspondence_m)
     valid = np.isfinite(dist)
     mv, q, nv = moved[valid], tgt[nn[valid]], normals[nn[valid]]
-    e = np.einsum("ij,ij->i", mv - q, nv)
-    w = _robust_weights(e, cfg)
-    jac = np.column_stack([nv, nv[:, 1] * mv[:, 0] - nv[:, 0] * mv[:, 1]])
+    e, w, jac = _point_to_line(mv, q, nv, cfg)
     a = (jac * w[:, None]).T @ jac
     cov, info = _finish(a, float(np.sum(w * e * e)), float(np.sum(w)), cfg)
     return IcpResult(
@@ -279,6 +259,51 @@ def align(
     )
 
 
+def _point_to_line(mv, q, nv, cfg: IcpConfig):
+    """Residuals along the target normals ``nv`` of moved points ``mv`` from their matches
+    ``q``, their robust weights, and the Jacobian rows of (t, φ) → (e, w, J)."""
+    e = np.einsum("ij,ij->i", mv - q, nv)
+    w = _robust_weights(e, cfg)
+    jac = np.column_stack([nv, nv[:, 1] * mv[:, 0] - nv[:, 0] * mv[:, 1]])
+    return e, w, jac
+
+
+def _icp_step(method: str, mv, q, nv, dist, cfg: IcpConfig):
+    """One ICP update of the moved points ``mv`` toward their matches ``q`` (distance
+    ``dist``, target normals ``nv``) → (ΔR (2, 2), Δt (2,), Δφ)."""
+    if method == "point_to_point":
+        w = _robust_weights(dist, cfg)
+        d_rot, d_t = rigid_fit_svd(mv, q, w)
+        return d_rot, d_t, float(np.arctan2(d_rot[1, 0], d_rot[0, 0]))
+    if method == "point_to_line":
+        e, w, jac = _point_to_line(mv, q, nv, cfg)
+        a = (jac * w[:, None]).T @ jac
+        g = (jac * w[:, None]).T @ e
+        step = _pinv_step(a, g, cfg.observability_length_m)
+        d_phi = float(step[2])
+        c, s = np.cos(d_phi), np.sin(d_phi)
+        return np.array([[c, -s], [s, c]]), step[:2], d_phi
+    raise IcpError(f"unknown ICP method {method!r}")
+
+
+@numba.njit(cache=True, inline="always")
+def _landmark_residual(qx, qy, kind, g, extent_margin):  # pragma: no cover - compiled
+    """Signed distance of the point q from landmark row ``g`` and its gradient in q →
+    (ok, ∂e/∂q_a, ∂e/∂q_b, e); not ok at an arc's centre or beyond a line's known extent."""
+    if kind == KIND_ARC:
+        dx = qx - g[CX]
+        dy = qy - g[CY]
+        dist = np.sqrt(dx * dx + dy * dy)
+        if dist < 1e-9:
+            return False, 0.0, 0.0, 0.0
+        return True, dx / dist, dy / dist, dist - g[RADIUS]
+    along = g[TX] * qx + g[TY] * qy
+    # Beyond the segment's known extent the wall may end or bend: not matched.
+    if along < g[S_MIN] - extent_margin or along > g[S_MAX] + extent_margin:
+        return False, 0.0, 0.0, 0.0
+    return True, g[NX], g[NY], g[NX] * qx + g[NY] * qy - g[OFFSET]
+
+
 @numba.njit(cache=True)
 def _landmark_gn(pts, lm_index, kinds, geom, tx, ty, phi, max_iter, loss, k, max_corr,
                  extent_margin, scale, min_dt, min_dphi, floor, bias,
@@ -288,7 +313,11 @@ def _landmark_gn(pts, lm_index, kinds, geom, tx, ty, phi, max_iter, loss, k, max
     a 200-point wall is then not reported as 14× better than a single point's σ/√n.
     Lines flagged in ``free_offset`` (K,) get an unknown offset of their own (eliminated from
     the normal equations): they constrain the rotation by their direction, not the
-    translation by their position."""
+    translation by their position.
+
+    One long kernel on purpose: the iteration and its per-point accumulation are the
+    matcher's hot loop, and a split into compiled calls per point would cost more than the
+    fit itself."""
     n = pts.shape[0]
     nk = geom.shape[0]
     a = np.zeros((3, 3))
@@ -334,23 +363,9 @@ def _landmark_gn(pts, lm_index, kinds, geom, tx, ty, phi, max_iter, loss, k, max
             qx = rx + tx
             qy = ry + ty
             m = lm_index[i]
-            if kinds[m] == 0:
-                dx = qx - geom[m, 0]
-                dy = qy - geom[m, 1]
-                dist = np.sqrt(dx * dx + dy * dy)
-                if dist < 1e-9:
-                    continue
-                gx = dx / dist
-                gy = dy / dist
-                e = dist - geom[m, 2]
-            else:
-                gx = geom[m, 0]
-                gy = geom[m, 1]
-                along = geom[m, 3] * qx + geom[m, 4] * qy
-                # Beyond the segment's known extent the wall may end or bend: not matched.
-                if along < geom[m, 5] - extent_margin or along > geom[m, 6] + extent_margin:
-                    continue
-                e = gx * qx + gy * qy - geom[m, 2]
+            ok, gx, gy, e = _landmark_residual(qx, qy, kinds[m], geom[m], extent_margin)
+            if not ok:
+                continue
             ae = abs(e)
             if ae > max_corr:
                 continue
@@ -478,7 +493,7 @@ def align_to_landmarks(
     free_offset: ArrayLike | None = None,
 ) -> IcpResult:
     """Fit ``points`` (N, 2) to their landmarks: point i belongs to landmark
-    ``landmark_index[i]``, whose kind (``KIND_CIRCLE``/``KIND_LINE``) and geometry row are
+    ``landmark_index[i]``, whose kind (``KIND_ARC``/``KIND_LINE``) and geometry row are
     ``kinds[m]`` and ``geometry[m]`` (K, 7) in the target frame (m). Lines flagged in
     ``free_offset`` (K,) bool count by their direction only (their offset is a free
     parameter; their ``landmark_residuals`` are nan)."""
@@ -489,7 +504,7 @@ def align_to_landmarks(
     geom = np.ascontiguousarray(geometry, dtype=np.float64)
     if pts.ndim != 2 or pts.shape[1] != 2 or idx.shape != (pts.shape[0],):
         raise IcpError("points must be (N, 2) with one landmark index per point")
-    if geom.ndim != 2 or geom.shape[1] != 7 or kd.shape != (geom.shape[0],):
+    if geom.ndim != 2 or geom.shape[1] != ROW_SIZE or kd.shape != (geom.shape[0],):
         raise IcpError("geometry must be (K, 7) with one kind per landmark")
     free = (
         np.zeros(geom.shape[0], dtype=np.bool_) if free_offset is None

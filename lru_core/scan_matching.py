@@ -37,7 +37,11 @@ from .association import Association, LandmarkMap, transform_geometry
 from .config.pipeline import PipelineConfig
 from .frames import matrix_to_rpy, rpy_to_matrix, wrap_angle
 from .fusion._so3 import exp_so3
-from .icp import KIND_CIRCLE, KIND_LINE, IcpResult, align, align_to_landmarks, sym_eig3
+from .icp import IcpResult, align, align_to_landmarks, sym_eig3
+from .landmarks.geometry import (
+    CENTRE, KIND_ARC, KIND_LINE, NORMAL, NX, NY, OFFSET, RADIUS, S_MAX, S_MIN, TANGENT, kind_of,
+    segment_ends,
+)
 from .landmarks.ransac import detect_landmarks
 from .landmarks.types import ArcLandmark, LandmarkKind, LandmarkSet
 from .preprocess import PreprocessedScan, preprocess_scan
@@ -499,7 +503,7 @@ class MapMatcher:
         mode = self.cfg.icp.xz_vertical_lines
         if self.projection == "xz" and mode != "full":
             # Vertical lines in x–z: normal closer to x than to z (see the config field).
-            vertical = (kinds == KIND_LINE) & (np.abs(geom[:, 0]) > np.abs(geom[:, 1]))
+            vertical = (kinds == KIND_LINE) & (np.abs(geom[:, NX]) > np.abs(geom[:, NY]))
             if mode == "ignore":
                 dropped = (point_map >= 0) & vertical[np.maximum(point_map, 0)]
                 point_map = np.where(dropped, -1, point_map)
@@ -630,10 +634,11 @@ def _landmark_views(res: ScanMatchResult) -> tuple[LandmarkView, ...]:
     heights = np.bincount(lab[sel], weights=res.points_levelled_3d[sel, third], minlength=nd)
     heights = heights / np.maximum(counts, 1)
     g = dets.geometry
-    is_arc = dets.kinds[:, None] == 0
+    is_arc = dets.kinds[:, None] == KIND_ARC
     # Arc: centre (twice); line: the two segment ends; in the levelled plane.
-    p0 = np.where(is_arc, g[:, 0:2], g[:, 2:3] * g[:, 0:2] + g[:, 5:6] * g[:, 3:5])
-    p1 = np.where(is_arc, g[:, 0:2], g[:, 2:3] * g[:, 0:2] + g[:, 6:7] * g[:, 3:5])
+    start, end = segment_ends(g)
+    p0 = np.where(is_arc, g[:, CENTRE], start)
+    p1 = np.where(is_arc, g[:, CENTRE], end)
     lev = np.empty((nd, 2, 3))
     lev[:, 0, a], lev[:, 0, b] = p0[:, 0], p0[:, 1]
     lev[:, 1, a], lev[:, 1, b] = p1[:, 0], p1[:, 1]
@@ -647,14 +652,15 @@ def _landmark_views(res: ScanMatchResult) -> tuple[LandmarkView, ...]:
     rows = transform_geometry(g, dets.kinds, float(tr[0]), float(tr[1]), float(ang))
     out = []
     for i in range(nd):
-        arc = dets.kinds[i] == 0
+        kind = kind_of(dets.kinds[i])
+        arc = kind is LandmarkKind.ARC
         out.append(
             LandmarkView(
                 map_id=res.map_ids[i],
-                kind=LandmarkKind.ARC if arc else LandmarkKind.LINE,
+                kind=kind,
                 geometry_level=rows[i],
                 points_body=body[i, :1] if arc else body[i],
-                radius=float(g[i, 2]) if arc else 0.0,
+                radius=float(g[i, RADIUS]) if arc else 0.0,
             )
         )
     return tuple(out)
@@ -680,7 +686,7 @@ class _ThesisReference:
     normals: NDArray[np.float64]
     """(M, 2) unit normals of the landmark at each point."""
     kinds: NDArray[np.int64]
-    """(M,) each point's landmark kind (``lru_core.icp.KIND_*``)."""
+    """(M,) each point's landmark kind code (:mod:`lru_core.landmarks.geometry`)."""
     tree: cKDTree
     n_lines: int
     n_arcs: int
@@ -703,16 +709,19 @@ def _thesis_reference(
     g = dets.geometry
     for i in range(g.shape[0]):
         if dets.kinds[i] == KIND_LINE:
-            s = np.arange(g[i, 5], g[i, 6] + 0.5 * _THESIS_LINE_SAMPLE_M, _THESIS_LINE_SAMPLE_M)
-            p = g[i, 2] * g[i, 0:2] + s[:, None] * g[i, 3:5]
-            n = np.broadcast_to(g[i, 0:2], p.shape)
+            row = g[i]
+            s = np.arange(row[S_MIN], row[S_MAX] + 0.5 * _THESIS_LINE_SAMPLE_M,
+                          _THESIS_LINE_SAMPLE_M)
+            p = row[OFFSET] * row[NORMAL] + s[:, None] * row[TANGENT]
+            n = np.broadcast_to(row[NORMAL], p.shape)
         else:  # the refit circle over the inliers' angular span
-            d = pre.points[dets.labels == i] - g[i, 0:2]
+            centre, radius = g[i, CENTRE], g[i, RADIUS]
+            d = pre.points[dets.labels == i] - centre
             mid = np.arctan2(d[:, 1].sum(), d[:, 0].sum())
             rel = np.angle(np.exp(1j * (np.arctan2(d[:, 1], d[:, 0]) - mid)))
-            ang = mid + np.arange(rel.min(), rel.max() + 1e-12, _THESIS_LINE_SAMPLE_M / g[i, 2])
+            ang = mid + np.arange(rel.min(), rel.max() + 1e-12, _THESIS_LINE_SAMPLE_M / radius)
             n = np.column_stack([np.cos(ang), np.sin(ang)])
-            p = g[i, 0:2] + g[i, 2] * n
+            p = centre + radius * n
         pts.append(p + offset)
         nrm.append(n)
         kinds.append(np.full(p.shape[0], dets.kinds[i], dtype=np.int64))
@@ -738,5 +747,5 @@ def _thesis_fallback_kind(dets: LandmarkSet, ref: _ThesisReference) -> int | Non
     if arcs_differ and not lines_differ:
         return KIND_LINE
     if lines_differ and not arcs_differ:
-        return KIND_CIRCLE
+        return KIND_ARC
     return None

@@ -56,7 +56,11 @@ def propagate(
 ) -> None:
     """One ESKF step of ``dt`` with mean specific force ``f`` and rate ``w`` (B), in place:
     ``p, v, R`` (nominal) and ``P`` (error covariance, (15 + 6 m)² with m map anchors).
-    ``F`` is scratch (15, 15) that must hold the identity outside the blocks written here."""
+    ``F`` is scratch (15, 15) that must hold the identity outside the blocks written here.
+
+    One long kernel on purpose: it runs at every IMU sample and every rewind, and the
+    nominal step, F and Q share their intermediate terms in registers; separate compiled
+    calls cost more than the step itself."""
     wx = w[0] - b_g[0]
     wy = w[1] - b_g[1]
     wz = w[2] - b_g[2]

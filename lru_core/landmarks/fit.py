@@ -14,11 +14,11 @@ The compiled kernels work on index lists into a shared point array; thin wrapper
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from .types import CircleFit, LineFit
 
 
 @numba.njit(cache=True)
@@ -210,38 +210,6 @@ def _circle_fit(pts, idx, iters, huber_k, sigma_floor):  # pragma: no cover - co
     if not ok:
         return cx, cy, r, 0.0, np.zeros((3, 3)), False
     return _circle_geometric(pts, idx, cx, cy, r, iters, huber_k, sigma_floor)
-
-
-@dataclass(frozen=True)
-class LineFit:
-    """A total-least-squares line ``n·q = d`` (frame of the input points)."""
-
-    normal: NDArray[np.float64]
-    """(2,) unit normal, pointing from the origin toward the line (d ≥ 0)."""
-    offset: float
-    """d, m."""
-    start: NDArray[np.float64]
-    """(2,) projection of the first extreme inlier on the line, m."""
-    end: NDArray[np.float64]
-    """(2,) projection of the other extreme inlier, m."""
-    covariance: NDArray[np.float64]
-    """(2, 2) covariance of (normal angle rad, offset m)."""
-    rms: float
-    """RMS perpendicular residual, m."""
-
-
-@dataclass(frozen=True)
-class CircleFit:
-    """A geometric circle fit (frame of the input points)."""
-
-    centre: NDArray[np.float64]
-    """(2,) centre, m."""
-    radius: float
-    """Radius, m."""
-    covariance: NDArray[np.float64]
-    """(3, 3) covariance of (c_x, c_y, r), m²."""
-    rms: float
-    """RMS radial residual, m."""
 
 
 class FitError(ValueError):

@@ -36,14 +36,21 @@ from numpy.typing import NDArray
 
 from ..config.landmarks import ArcRansacConfig, LandmarkConfig, LineRansacConfig
 from .fit import _circle_fit, _line_tls
+from .geometry import (
+    CX, CY, KIND_ARC, KIND_LINE, NX, NY, OFFSET, RADIUS, ROW_SIZE, S_MAX, S_MIN, TX, TY,
+)
 from .types import ArcLandmark, LandmarkSet, LineLandmark
 
-_LINE = 0
-_CIRCLE = 1
-# Result rows: [0:7] the geometry row of :class:`LandmarkSet`, then per type —
-# line: rms, start (2), end (2), covariance (2×2); arc: rms, chord, covariance (3×3).
-_LINE_ROW = 16
-_ARC_ROW = 18
+# Result rows: [0:7] the geometry row (:mod:`.geometry`), then the rms and per kind —
+# line: start (2), end (2), covariance of (α, d) (2×2); arc: chord, covariance (3×3).
+_RMS = ROW_SIZE
+_LINE_START = _RMS + 1
+_LINE_END = _LINE_START + 2
+_LINE_COV = _LINE_END + 2
+_LINE_ROW = _LINE_COV + 4
+_ARC_CHORD = _RMS + 1
+_ARC_COV = _ARC_CHORD + 1
+_ARC_ROW = _ARC_COV + 9
 
 
 class SearchParams(NamedTuple):
@@ -52,7 +59,7 @@ class SearchParams(NamedTuple):
     are zero."""
 
     kind: int
-    """``_LINE`` or ``_CIRCLE``."""
+    """``KIND_LINE`` or ``KIND_ARC`` (:mod:`.geometry`)."""
     iterations: int
     """Hypotheses per attempt."""
     max_count: int
@@ -116,15 +123,15 @@ def search_params(cfg: LandmarkConfig) -> tuple[SearchParams, SearchParams]:
             max_gap_points=int(cfg.max_gap_points),
             max_gap_m=float(cfg.max_gap_m),
             noise_sigma_m=float(cfg.noise_sigma_m),
-            keep_failed=kind == _CIRCLE,
+            keep_failed=kind == KIND_ARC,
             **{**unused, **bounds},
         )
 
     line = params(
-        _LINE, lc, min_length_m=float(lc.min_length_m), max_length_m=float(lc.max_length_m)
+        KIND_LINE, lc, min_length_m=float(lc.min_length_m), max_length_m=float(lc.max_length_m)
     )
     arc = params(
-        _CIRCLE, ac,
+        KIND_ARC, ac,
         min_radius_m=float(ac.min_radius_m),
         max_radius_m=float(ac.max_radius_m),
         radius_slack_m=float(ac.hypothesis_radius_slack_m),
@@ -136,7 +143,7 @@ def search_params(cfg: LandmarkConfig) -> tuple[SearchParams, SearchParams]:
 
 @numba.njit(cache=True, inline="always")
 def _residual(pts, i, kind, p0, p1, p2):  # pragma: no cover - compiled
-    if kind == _LINE:
+    if kind == KIND_LINE:
         return abs(p0 * pts[i, 0] + p1 * pts[i, 1] - p2)
     dx = pts[i, 0] - p0
     dy = pts[i, 1] - p1
@@ -260,13 +267,13 @@ def _refine_line(pts, beam, usable, nx, ny, d, seed, prm):  # pragma: no cover -
     th = prm.inlier_distance_m
     miss = prm.max_gap_points
     gap = prm.max_gap_m
-    lo, hi, cnt = _walk(pts, beam, usable, _LINE, nx, ny, d, seed, th, miss, gap)
-    idx = _run_inliers(pts, usable, _LINE, nx, ny, d, lo, hi, th)
+    lo, hi, cnt = _walk(pts, beam, usable, KIND_LINE, nx, ny, d, seed, th, miss, gap)
+    idx = _run_inliers(pts, usable, KIND_LINE, nx, ny, d, lo, hi, th)
     res = _line_tls(pts, idx, prm.noise_sigma_m)
     for _ in range(2):
-        s = _best_seed(pts, idx, _LINE, res[0], res[1], res[2])
-        lo, hi, cnt = _walk(pts, beam, usable, _LINE, res[0], res[1], res[2], s, th, miss, gap)
-        idx = _run_inliers(pts, usable, _LINE, res[0], res[1], res[2], lo, hi, th)
+        s = _best_seed(pts, idx, KIND_LINE, res[0], res[1], res[2])
+        lo, hi, cnt = _walk(pts, beam, usable, KIND_LINE, res[0], res[1], res[2], s, th, miss, gap)
+        idx = _run_inliers(pts, usable, KIND_LINE, res[0], res[1], res[2], lo, hi, th)
         if idx.shape[0] < 2:
             return False, _line_row(res), idx
         res = _line_tls(pts, idx, prm.noise_sigma_m)
@@ -285,22 +292,22 @@ def _line_row(res):  # pragma: no cover - compiled
     normal, offset, direction, along-line extent, rms, start, end, covariance of (α, d)."""
     nx, ny, d, var_a, var_d, cov_ad, rms, s0, s1 = res
     row = np.zeros(_LINE_ROW)
-    row[0] = nx
-    row[1] = ny
-    row[2] = d
-    row[3] = ny
-    row[4] = -nx
-    row[5] = s0
-    row[6] = s1
-    row[7] = rms
-    row[8] = d * nx + s0 * ny
-    row[9] = d * ny - s0 * nx
-    row[10] = d * nx + s1 * ny
-    row[11] = d * ny - s1 * nx
-    row[12] = var_a
-    row[13] = cov_ad
-    row[14] = cov_ad
-    row[15] = var_d
+    row[NX] = nx
+    row[NY] = ny
+    row[OFFSET] = d
+    row[TX] = ny
+    row[TY] = -nx
+    row[S_MIN] = s0
+    row[S_MAX] = s1
+    row[_RMS] = rms
+    row[_LINE_START] = d * nx + s0 * ny
+    row[_LINE_START + 1] = d * ny - s0 * nx
+    row[_LINE_END] = d * nx + s1 * ny
+    row[_LINE_END + 1] = d * ny - s1 * nx
+    row[_LINE_COV] = var_a
+    row[_LINE_COV + 1] = cov_ad
+    row[_LINE_COV + 2] = cov_ad
+    row[_LINE_COV + 3] = var_d
     return row
 
 
@@ -397,8 +404,8 @@ def _refine_arc(pts, beam, usable, cx, cy, r, seed, prm, view):  # pragma: no co
     min_points = max(prm.min_inliers, 3)
     vx = view.x
     vy = view.y
-    lo, hi, cnt = _walk(pts, beam, usable, _CIRCLE, cx, cy, r, seed, th, miss, gap)
-    idx = _run_inliers(pts, usable, _CIRCLE, cx, cy, r, lo, hi, th)
+    lo, hi, cnt = _walk(pts, beam, usable, KIND_ARC, cx, cy, r, seed, th, miss, gap)
+    idx = _run_inliers(pts, usable, KIND_ARC, cx, cy, r, lo, hi, th)
     rms = 0.0
     cov = np.zeros((3, 3))
     for _ in range(2):
@@ -409,9 +416,9 @@ def _refine_arc(pts, beam, usable, cx, cy, r, seed, prm, view):  # pragma: no co
         # re-selecting its inliers does not shrink it to a pillar, so stop at once.
         if not ok or r > 2.0 * prm.max_radius_m:
             return False, _arc_row(cx, cy, r, rms, 0.0, cov), idx
-        s = _best_seed(pts, idx, _CIRCLE, cx, cy, r)
-        lo, hi, cnt = _walk(pts, beam, usable, _CIRCLE, cx, cy, r, s, th, miss, gap)
-        idx = _run_inliers(pts, usable, _CIRCLE, cx, cy, r, lo, hi, th)
+        s = _best_seed(pts, idx, KIND_ARC, cx, cy, r)
+        lo, hi, cnt = _walk(pts, beam, usable, KIND_ARC, cx, cy, r, s, th, miss, gap)
+        idx = _run_inliers(pts, usable, KIND_ARC, cx, cy, r, lo, hi, th)
     if idx.shape[0] < min_points:
         return False, _arc_row(cx, cy, r, rms, 0.0, cov), idx
     cx, cy, r, rms, cov, ok = _circle_fit(pts, idx, 5, th, prm.noise_sigma_m)
@@ -441,14 +448,14 @@ def _refine_arc(pts, beam, usable, cx, cy, r, seed, prm, view):  # pragma: no co
 def _arc_row(cx, cy, r, rms, chord, cov):  # pragma: no cover - compiled
     """The result row of a circle fit: centre, radius, (zeros), rms, chord, covariance."""
     row = np.zeros(_ARC_ROW)
-    row[0] = cx
-    row[1] = cy
-    row[2] = r
-    row[7] = rms
-    row[8] = chord
+    row[CX] = cx
+    row[CY] = cy
+    row[RADIUS] = r
+    row[_RMS] = rms
+    row[_ARC_CHORD] = chord
     for p in range(3):
         for q in range(3):
-            row[9 + 3 * p + q] = cov[p, q]
+            row[_ARC_COV + 3 * p + q] = cov[p, q]
     return row
 
 
@@ -458,8 +465,8 @@ def _covers_pillar(row, count, view):  # pragma: no cover - compiled
     range: no later hypothesis can explain it better, so the search may stop."""
     if view.beam_step_rad <= 0.0:
         return False
-    rho = np.sqrt((row[0] - view.x) ** 2 + (row[1] - view.y) ** 2)
-    r = row[2]
+    rho = np.sqrt((row[CX] - view.x) ** 2 + (row[CY] - view.y) ** 2)
+    r = row[RADIUS]
     return rho > r and count >= 0.85 * 2.0 * np.arcsin(r / rho) / view.beam_step_rad
 
 
@@ -477,7 +484,7 @@ def _search(pts, beam, avail, rand, prm, view, labels, label_base):  # pragma: n
     ``prm.iterations`` hypotheses on their contiguous runs, refit those that beat the best
     valid one, keep the valid one with most inliers and claim its inliers. → result rows."""
     n = pts.shape[0]
-    is_line = prm.kind == _LINE
+    is_line = prm.kind == KIND_LINE
     width = _LINE_ROW if is_line else _ARC_ROW
     min_points = max(prm.min_inliers, 2 if is_line else 3)
     th = prm.inlier_distance_m
@@ -534,8 +541,8 @@ def _search(pts, beam, avail, rand, prm, view, labels, label_base):  # pragma: n
 
 def _rows(points, beam_index, prm, rng, avail, lab, label_base, view=_NO_VIEW):
     """Result rows of one kind's search (no random numbers drawn when nothing can be found)."""
-    width = _LINE_ROW if prm.kind == _LINE else _ARC_ROW
-    if prm.max_count == 0 or points.shape[0] < (2 if prm.kind == _LINE else 3):
+    width = _LINE_ROW if prm.kind == KIND_LINE else _ARC_ROW
+    if prm.max_count == 0 or points.shape[0] < (2 if prm.kind == KIND_LINE else 3):
         return np.zeros((0, width))
     rand = rng.random((prm.max_count, prm.iterations, 3))
     return _search(points, beam_index, avail, rand, prm, view, lab, label_base)
@@ -574,12 +581,12 @@ def _inlier_lists(lab, label_base, count):
 def _lines_from_rows(res, lab, label_base) -> tuple[LineLandmark, ...]:
     return tuple(
         LineLandmark(
-            normal=row[0:2],
-            offset=float(row[2]),
-            start=row[8:10],
-            end=row[10:12],
-            covariance=row[12:16].reshape(2, 2),
-            rms=float(row[7]),
+            normal=row[NX : NY + 1],
+            offset=float(row[OFFSET]),
+            start=row[_LINE_START : _LINE_START + 2],
+            end=row[_LINE_END : _LINE_END + 2],
+            covariance=row[_LINE_COV : _LINE_COV + 4].reshape(2, 2),
+            rms=float(row[_RMS]),
             inliers=inl,
         )
         for row, inl in zip(res, _inlier_lists(lab, label_base, res.shape[0]))
@@ -589,11 +596,11 @@ def _lines_from_rows(res, lab, label_base) -> tuple[LineLandmark, ...]:
 def _arcs_from_rows(res, lab, label_base) -> tuple[ArcLandmark, ...]:
     return tuple(
         ArcLandmark(
-            centre=row[0:2],
-            radius=float(row[2]),
-            covariance=row[9:18].reshape(3, 3),
-            rms=float(row[7]),
-            chord=float(row[8]),
+            centre=row[CX : CY + 1],
+            radius=float(row[RADIUS]),
+            covariance=row[_ARC_COV : _ARC_COV + 9].reshape(3, 3),
+            rms=float(row[_RMS]),
+            chord=float(row[_ARC_CHORD]),
             inliers=inl,
         )
         for row, inl in zip(res, _inlier_lists(lab, label_base, res.shape[0]))
@@ -602,9 +609,9 @@ def _arcs_from_rows(res, lab, label_base) -> tuple[ArcLandmark, ...]:
 
 def _geometry(line_rows, arc_rows) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
     nl = line_rows.shape[0]
-    geom = np.concatenate((line_rows[:, :7], arc_rows[:, :7]))
-    kinds = np.zeros(geom.shape[0], dtype=np.int64)
-    kinds[:nl] = 1
+    geom = np.concatenate((line_rows[:, :ROW_SIZE], arc_rows[:, :ROW_SIZE]))
+    kinds = np.full(geom.shape[0], KIND_ARC, dtype=np.int64)
+    kinds[:nl] = KIND_LINE
     return kinds, geom
 
 

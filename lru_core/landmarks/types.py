@@ -2,7 +2,10 @@
 
 Coordinates are in the frame of the points they were fitted to: for detections, the
 scanner's levelled plane relative to B's origin (:mod:`lru_core.projection`); for map
-landmarks, the level frame L's plane axes.
+landmarks, the level frame L's plane axes. A detected landmark is its least-squares fit
+(:class:`LineFit`, :class:`CircleFit`, as :mod:`.fit` returns them) plus what detection adds
+(its inliers; for an arc the chord). Past detection, stages use the array form of
+:mod:`.geometry`.
 """
 
 from __future__ import annotations
@@ -20,25 +23,22 @@ class LandmarkKind(str, enum.Enum):
 
 
 @dataclass(frozen=True)
-class LineLandmark:
-    """A straight segment ``n·q = d``."""
+class LineFit:
+    """A total-least-squares line ``n·q = d`` (frame of the fitted points)."""
 
     normal: NDArray[np.float64]
     """(2,) unit normal pointing from the origin toward the line (d ≥ 0)."""
     offset: float
     """d, m."""
     start: NDArray[np.float64]
-    """(2,) segment end at the smaller along-line coordinate, m."""
+    """(2,) segment end at the smaller along-line coordinate (the projection of one extreme
+    point), m."""
     end: NDArray[np.float64]
     """(2,) segment end at the larger along-line coordinate, m."""
     covariance: NDArray[np.float64]
     """(2, 2) covariance of (normal angle rad, offset m)."""
     rms: float
-    """RMS perpendicular residual of the inliers, m."""
-    inliers: NDArray[np.int64]
-    """(K,) indices of the inlier points in the preprocessed scan, beam order."""
-
-    kind = LandmarkKind.LINE
+    """RMS perpendicular residual of the fitted points, m."""
 
     @property
     def normal_angle(self) -> float:
@@ -61,8 +61,18 @@ class LineLandmark:
 
 
 @dataclass(frozen=True)
-class ArcLandmark:
-    """A circular arc: the visible side of a pillar."""
+class LineLandmark(LineFit):
+    """A detected straight segment: its :class:`LineFit` and the inliers it was fitted to."""
+
+    inliers: NDArray[np.int64]
+    """(K,) indices of the inlier points in the preprocessed scan, beam order."""
+
+    kind = LandmarkKind.LINE
+
+
+@dataclass(frozen=True)
+class CircleFit:
+    """A geometric circle fit (frame of the fitted points)."""
 
     centre: NDArray[np.float64]
     """(2,) circle centre, m."""
@@ -71,7 +81,14 @@ class ArcLandmark:
     covariance: NDArray[np.float64]
     """(3, 3) covariance of (c_x, c_y, r), m²."""
     rms: float
-    """RMS radial residual of the inliers, m."""
+    """RMS radial residual of the fitted points, m."""
+
+
+@dataclass(frozen=True)
+class ArcLandmark(CircleFit):
+    """A detected circular arc, the visible side of a pillar: its :class:`CircleFit`, the
+    chord it covers and the inliers it was fitted to."""
+
     chord: float
     """Distance between the extreme inliers, m."""
     inliers: NDArray[np.int64]
@@ -92,10 +109,10 @@ class LandmarkSet:
     labels: NDArray[np.int64]
     """(N,) per point: index into ``lines + arcs`` (lines first), or −1."""
     kinds: NDArray[np.int64]
-    """(D,) per landmark of ``all``: 0 circle, 1 line (``lru_core.icp.KIND_*``)."""
+    """(D,) per landmark of ``all``: its kind code (:mod:`.geometry`, ``KIND_ARC`` or
+    ``KIND_LINE``)."""
     geometry: NDArray[np.float64]
-    """(D, 7) per landmark of ``all``: circle ``[c_a, c_b, r, 0, 0, 0, 0]`` or line
-    ``[n_a, n_b, d, t_a, t_b, s_min, s_max]`` (t = (n_b, −n_a), extent along t), m."""
+    """(D, 7) per landmark of ``all``: its geometry row (:mod:`.geometry`)."""
 
     @property
     def all(self) -> tuple[Landmark, ...]:

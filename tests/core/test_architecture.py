@@ -48,3 +48,41 @@ def test_algorithm_stages_do_no_io(path):
     bad = {n for n in names if n.split(".")[0] in IO_MODULES}
     bad |= {n for n in names if "drivers" in n.split(".") or "recording" in n.split(".")}
     assert not bad, f"{path} is an algorithm stage but imports {bad}"
+
+
+MAX_FUNCTION_LINES = 80
+LONG_KERNEL_NOTE = "One long kernel on purpose"
+KNOWN_LONG = {
+    # Outside the algorithm stages, left for the work that is rewriting them (issue 12):
+    "live/app.py:run_live": "replaced by the LiveSession builder (console contract §3)",
+    "sim/imu.py:simulate_imu": "simulator; its split must keep every recorded byte",
+    "sim/simulator.py:simulate": "simulator; its split must keep every recorded byte",
+}
+
+
+def _long_functions() -> list[tuple[str, ast.FunctionDef | ast.AsyncFunctionDef]]:
+    out = []
+    for path in _py_files():
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        for node in ast.walk(tree):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                if node.end_lineno - node.lineno + 1 > MAX_FUNCTION_LINES:
+                    out.append((f"{path.relative_to(ROOT)}:{node.name}", node))
+    return out
+
+
+def _is_numba_kernel(node: ast.FunctionDef | ast.AsyncFunctionDef) -> bool:
+    return any("njit" in ast.unparse(d) or "numba.jit" in ast.unparse(d)
+               for d in node.decorator_list)
+
+
+def test_no_function_is_over_80_lines_except_numba_kernels_that_say_why():
+    """A newcomer reads a function in one screen. A compiled kernel may be longer when
+    splitting it would cost speed; its docstring then says why ("One long kernel on
+    purpose: ...")."""
+    bad = []
+    for name, node in _long_functions():
+        doc = ast.get_docstring(node) or ""
+        if name not in KNOWN_LONG and not (_is_numba_kernel(node) and LONG_KERNEL_NOTE in doc):
+            bad.append(f"{name} ({node.end_lineno - node.lineno + 1} lines)")
+    assert not bad, f"over {MAX_FUNCTION_LINES} lines: {bad}"

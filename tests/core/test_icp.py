@@ -10,15 +10,9 @@ from scan_scenes import Pillar, Scene, Wall, render_scan, static_pose
 from lru_core.config.icp import IcpConfig
 from lru_core.config.landmarks import LandmarkConfig
 from lru_core.config.preprocess import PreprocessConfig
-from lru_core.icp import (
-    KIND_CIRCLE,
-    KIND_LINE,
-    IcpError,
-    align,
-    align_to_landmarks,
-    rigid_fit_svd,
-)
+from lru_core.icp import IcpError, align, align_to_landmarks, rigid_fit_svd
 from lru_core.landmarks import detect_landmarks
+from lru_core.landmarks.geometry import KIND_ARC, KIND_LINE
 from lru_core.preprocess import preprocess_scan
 from lru_core.projection import rot2
 from lru_core.types import default_rig
@@ -128,7 +122,7 @@ def test_landmark_fit_with_known_geometry_and_robust_weights():
     side = np.column_stack([np.linspace(8, 11, 60), np.full(60, -3.0)])
     target = np.concatenate([circle, wall, side])
     labels = np.repeat([0, 1, 2], [14, 80, 60])
-    kinds = np.array([KIND_CIRCLE, KIND_LINE, KIND_LINE])
+    kinds = np.array([KIND_ARC, KIND_LINE, KIND_LINE])
     geom = np.array(
         [
             [9.0, 1.0, 0.18, 0, 0, 0, 0],

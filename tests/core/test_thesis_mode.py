@@ -8,7 +8,7 @@ from scan_scenes import Pillar, Scene, Wall, render_scan, static_pose
 
 from lru_core.config.pipeline import PipelineConfig
 from lru_core.evaluation.cases import CASES, run_case, thesis_config
-from lru_core.icp import KIND_CIRCLE, KIND_LINE
+from lru_core.landmarks.geometry import KIND_ARC, KIND_LINE
 from lru_core.scan_matching import ScanMatcher, ScanPrior
 from lru_core.types import PoseAxis, default_rig
 
@@ -70,7 +70,7 @@ def test_fallback_kind_follows_algorithm_5() -> None:
         def __init__(self, kinds):
             self.kinds = np.array(kinds, dtype=np.int64)
 
-    L, A = KIND_LINE, KIND_CIRCLE
+    L, A = KIND_LINE, KIND_ARC
     assert _thesis_fallback_kind(Dets([L, L, A, A]), ref) == L  # arcs differ → lines only
     assert _thesis_fallback_kind(Dets([L, A]), ref) == A  # lines differ → arcs only
     assert _thesis_fallback_kind(Dets([L, A, A]), ref) is None  # both differ → keep/reject
