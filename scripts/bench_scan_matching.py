@@ -20,8 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "core"))
-from scan_scenes import pillar_field_scene, render_scan, static_pose  # noqa: E402
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from tests.helpers.scan_scenes import pillar_field_scene, render_scan, static_pose  # noqa: E402
 
 from lru_core.config.pipeline import PipelineConfig  # noqa: E402
 from lru_core.scan_matching import ScanMatcher, ScanPrior  # noqa: E402

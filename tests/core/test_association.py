@@ -3,40 +3,23 @@
 from __future__ import annotations
 
 import numpy as np
-from scan_scenes import (
-    Pillar,
-    Scene,
-    Wall,
-    pillar_field_scene,
-    render_scan,
-    static_pose,
-    walking_person,
-)
 
 from lru_core.association import Association, LandmarkMap, transform_geometry
 from lru_core.config.association import AssociationConfig
-from lru_core.config.landmarks import LandmarkConfig
 from lru_core.config.pipeline import PipelineConfig
 from lru_core.icp import align_to_landmarks
-from lru_core.landmarks import detect_landmarks
 from lru_core.landmarks.types import ArcLandmark, LandmarkSet, LineLandmark
-from lru_core.preprocess import preprocess_scan
 from lru_core.scan_matching import ScanMatcher, ScanPrior
-from lru_core.types import default_rig
+from tests.helpers.scan_scenes import Pillar, Scene, Wall, walking_person
+from tests.helpers.scans import RIG, detect
+from tests.helpers.scans import render as _scan
 
-RIG = default_rig()
 H = RIG.scanners["horizontal"]
 CFG = PipelineConfig()
 
 
-def _scan(scene, pos=(0, 0, 0), rpy=(0, 0, 0), t=0.0, seed=0):
-    return render_scan(scene, H, static_pose(pos, rpy), t0=t, rng=np.random.default_rng(seed))
-
-
 def _detections(scene, seed=0):
-    pre = preprocess_scan(_scan(scene, seed=seed), H, CFG.preprocess, "xy")
-    rng = np.random.default_rng(seed)
-    return detect_landmarks(pre.points, pre.beam_index, LandmarkConfig(), rng)
+    return detect(_scan(scene, seed=seed), seed=seed)[1]
 
 
 def test_gated_one_to_one_association():
@@ -58,20 +41,20 @@ def test_gated_one_to_one_association():
     assert [p for p in pairs.pairs if p[1] == 0] == [(len(dets.lines), 0)]
 
 
-def test_a_hidden_pillar_does_not_shift_the_measurement():
-    scene = pillar_field_scene()
-    matcher = ScanMatcher(CFG, RIG, "horizontal")
+def test_a_hidden_pillar_does_not_shift_the_measurement(pillar_field, rig, pipeline_config):
+    scene = pillar_field
+    matcher = ScanMatcher(pipeline_config, rig, "horizontal")
     matcher.process(_scan(scene), ScanPrior(0.0, np.zeros(3), np.zeros(3)))
     n_map = len(matcher.map.landmarks)
     pos, rpy = (0.12, -0.06, 0.1), (0.02, -0.01, 0.004)
     prior = ScanPrior(0.04, np.array(pos) + [0.02, -0.02, 0.0], np.array(rpy), converged=True)
-    visible = matcher.process(_scan(scene, pos, rpy, 0.04, seed=1), prior)
+    visible = matcher.process(_scan(scene, pos, rpy, t=0.04, seed=1), prior)
     # A crate in front of one mapped pillar hides it (the centroid problem of 4.4.1).
     mapped = [lm for lm in matcher.map.landmarks if lm.kind.value == "arc"]
     cx, cy = mapped[0].geometry[:2]
     crate = Wall(cx - 1.5, cy - 0.5 - 0.06, cx - 1.5, cy + 0.5 - 0.06)
     hidden_scene = Scene(scene.objects + [crate])
-    hidden = matcher.process(_scan(hidden_scene, pos, rpy, 0.08, seed=1), prior)
+    hidden = matcher.process(_scan(hidden_scene, pos, rpy, t=0.08, seed=1), prior)
     truth = np.array([pos[0], pos[1], rpy[2]])
     for res in (visible, hidden):
         err = res.measurement.z - truth
@@ -220,7 +203,7 @@ def _refined_map(observations, refine=True):
     dets0, _, _ = _seen_from((0.0, 0.0, 0.0), biased=False)
     lmap.initialise(dets0, np.zeros(2))
     for k, (dets, pose) in enumerate(observations):
-        lmap.update(dets, _ALL_PAIRED, pose[:2], pose[2], 0.04 * k, True)
+        lmap.update(dets, _ALL_PAIRED, pose[:2], pose[2], 0.04 * k, converged=True)
     return lmap
 
 
@@ -267,7 +250,7 @@ def test_shape_refinement_reduces_the_yaw_error_of_a_viewpoint_dependent_bias():
             kinds, geom = lmap.arrays()
             fit = align_to_landmarks(pts, idx, kinds, geom, (pose[:2], pose[2]))
             errors.append(fit.angle - pose[2])
-            lmap.update(dets, _ALL_PAIRED, fit.translation, fit.angle, 0.04 * k, True)
+            lmap.update(dets, _ALL_PAIRED, fit.translation, fit.angle, 0.04 * k, converged=True)
         return np.abs(np.array(errors[n // 2:]))
 
     one_scan, refined = yaw_errors(False), yaw_errors(True)

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scan_scenes import Pillar, Scene, Wall, render_scan, static_pose
 
 from lru_core.config.icp import IcpConfig
 from lru_core.config.landmarks import LandmarkConfig
@@ -16,6 +15,7 @@ from lru_core.landmarks.geometry import KIND_ARC, KIND_LINE
 from lru_core.preprocess import preprocess_scan
 from lru_core.projection import rot2
 from lru_core.types import default_rig
+from tests.helpers.scan_scenes import Pillar, Scene, Wall, render_scan, static_pose
 
 H = default_rig().scanners["horizontal"]
 FAR = IcpConfig(max_correspondence_m=5.0, robust_loss="none")

@@ -4,12 +4,19 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scan_scenes import Pillar, Scene, Wall, constant_velocity_pose, render_scan, static_pose
 
 from lru_core.config.preprocess import BoundingBox, PreprocessConfig, ScannerPreprocessConfig
 from lru_core.landmarks.fit import fit_circle
 from lru_core.preprocess import preprocess_scan
 from lru_core.types import LaserScan, Mount, default_rig
+from tests.helpers.scan_scenes import (
+    Pillar,
+    Scene,
+    Wall,
+    constant_velocity_pose,
+    render_scan,
+    static_pose,
+)
 
 H = default_rig().scanners["horizontal"]
 WIDE = PreprocessConfig(box=BoundingBox(x_min_m=-50, x_max_m=50, second_min_m=-50, second_max_m=50))

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scan_scenes import Deck, Pillar, Scene, Wall, render_scan, static_pose
 
 from lru_core.config.preprocess import BoundingBox, PreprocessConfig
 from lru_core.frames import rpy_to_matrix
@@ -19,6 +18,7 @@ from lru_core.projection import (
     projection_for_mount,
 )
 from lru_core.types import Mount, PoseAxis, default_rig
+from tests.helpers.scan_scenes import Deck, Pillar, Scene, Wall, render_scan, static_pose
 
 RIG = default_rig()
 WIDE = PreprocessConfig(box=BoundingBox(x_min_m=-50, x_max_m=50, second_min_m=-50, second_max_m=50))

@@ -7,7 +7,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scan_scenes import (
+
+from lru_core.config.landmarks import LandmarkConfig
+from lru_core.config.preprocess import BoundingBox, PreprocessConfig
+from lru_core.landmarks import detect_arcs, detect_landmarks, detect_lines
+from lru_core.preprocess import preprocess_scan
+from lru_core.types import default_rig
+from tests.helpers.scan_scenes import (
     EllipticPrism,
     Pillar,
     Scene,
@@ -17,12 +23,6 @@ from scan_scenes import (
     static_pose,
     walking_person,
 )
-
-from lru_core.config.landmarks import LandmarkConfig
-from lru_core.config.preprocess import BoundingBox, PreprocessConfig
-from lru_core.landmarks import detect_arcs, detect_landmarks, detect_lines
-from lru_core.preprocess import preprocess_scan
-from lru_core.types import default_rig
 
 H = default_rig().scanners["horizontal"]
 CFG = LandmarkConfig()

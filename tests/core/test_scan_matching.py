@@ -4,7 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scan_scenes import (
+
+from lru_core.config.pipeline import PipelineConfig
+from lru_core.landmarks.types import LandmarkKind
+from lru_core.scan_matching import ScanMatcher, ScanPrior
+from lru_core.types import LaserScan, PoseAxis, default_rig
+from tests.helpers.scan_scenes import (
     BeamY,
     Deck,
     Pillar,
@@ -14,11 +19,6 @@ from scan_scenes import (
     render_scan,
     static_pose,
 )
-
-from lru_core.config.pipeline import PipelineConfig
-from lru_core.landmarks.types import LandmarkKind
-from lru_core.scan_matching import ScanMatcher, ScanPrior
-from lru_core.types import LaserScan, PoseAxis, default_rig
 
 RIG = default_rig()
 CFG = PipelineConfig()

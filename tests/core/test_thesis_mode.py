@@ -4,22 +4,17 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scan_scenes import Pillar, Scene, Wall, render_scan, static_pose
 
 from lru_core.config.pipeline import PipelineConfig
 from lru_core.evaluation.cases import CASES, run_case, thesis_config
 from lru_core.landmarks.geometry import KIND_ARC, KIND_LINE
 from lru_core.scan_matching import ScanMatcher, ScanPrior
-from lru_core.types import PoseAxis, default_rig
+from lru_core.types import PoseAxis
+from tests.helpers.scan_scenes import Scene
+from tests.helpers.scans import RIG, render
 
-RIG = default_rig()
 THESIS = thesis_config().pipeline
 FIXED_JUMP_M = THESIS.fusion.gate.fixed_jump_m
-
-
-def _scan(scene: Scene, position, t: float, seed: int):
-    rng = np.random.default_rng(seed)
-    return render_scan(scene, RIG.scanners["horizontal"], static_pose(position), t0=t, rng=rng)
 
 
 def _measured(result, axis: PoseAxis) -> float:
@@ -30,32 +25,29 @@ def _measured(result, axis: PoseAxis) -> float:
 
 def _matcher(cfg: PipelineConfig, scene: Scene) -> ScanMatcher:
     matcher = ScanMatcher(cfg, RIG, "horizontal")
-    ref = matcher.process(_scan(scene, (0.0, 0.0, 0.0), 0.0, 1), ScanPrior(0.0, np.zeros(3),
-                                                                          np.zeros(3)))
+    ref = matcher.process(render(scene, t=0.0, seed=1), ScanPrior(0.0, np.zeros(3), np.zeros(3)))
     assert ref.is_reference
     return matcher
 
 
-WALL_AND_PILLARS = Scene([Wall(11.0, -8.0, 11.0, 8.0), Pillar(8.3, 1.4, 0.19),
-                          Pillar(8.5, -1.2, 0.165)])
-
-
 @pytest.mark.parametrize("sway", [0.012, 0.027, 0.05])
-def test_point_to_point_does_not_snap_to_the_beam_grid_along_a_wall(sway: float) -> None:
+def test_point_to_point_does_not_snap_to_the_beam_grid_along_a_wall(
+    sway: float, wall_and_pillars: Scene
+) -> None:
     # A 16 m wall at 11 m (beams ~3 cm apart on it) and two pillars. The prior is exactly
     # one ~beam spacing off along the wall; raw reference inliers would hold the fit there.
-    matcher = _matcher(THESIS, WALL_AND_PILLARS)
-    res = matcher.process(_scan(WALL_AND_PILLARS, (0.0, sway, 0.0), 0.04, 2),
+    matcher = _matcher(THESIS, wall_and_pillars)
+    res = matcher.process(render(wall_and_pillars, (0.0, sway, 0.0), t=0.04, seed=2),
                           ScanPrior(0.04, np.zeros(3), np.zeros(3), converged=True))
     assert res.status == "ok"
     assert abs(_measured(res, PoseAxis.Y) - sway) < 0.01
     assert abs(_measured(res, PoseAxis.X)) < 0.005
 
 
-def test_reference_shift_moves_the_thesis_reference_too() -> None:
-    matcher = _matcher(THESIS, WALL_AND_PILLARS)
+def test_reference_shift_moves_the_thesis_reference_too(wall_and_pillars: Scene) -> None:
+    matcher = _matcher(THESIS, wall_and_pillars)
     matcher.shift_reference((0.0, 0.1))
-    res = matcher.process(_scan(WALL_AND_PILLARS, (0.0, 0.0, 0.0), 0.04, 2),
+    res = matcher.process(render(wall_and_pillars, t=0.04, seed=2),
                           ScanPrior(0.04, np.array([0.0, 0.1, 0.0]), np.zeros(3)))
     assert abs(_measured(res, PoseAxis.Y) - 0.1) < 0.01
 
