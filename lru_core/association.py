@@ -401,6 +401,7 @@ class LandmarkMap:
         translation: NDArray[np.float64],
         angle: float,
         t: float,
+        *,
         converged: bool,
         mean_residuals: NDArray[np.float64] | None = None,
         refine: bool = True,

@@ -26,8 +26,7 @@ from types import MappingProxyType
 import numpy as np
 
 from .config import PipelineConfig
-from .fusion import MotionFilter, UpdateReport, make_filter
-from .fusion._kernels import warm_up_kernels
+from .fusion import MotionFilter, UpdateReport, make_filter, warm_up_kernels
 from .scan_matching import LandmarkView, ScanMatcher, ScanMatchResult, ScanPrior
 from .types import ImuSample, LaserScan, Pose, PoseMeasurement, Rig, SensorSample
 

@@ -36,7 +36,7 @@ from scipy.spatial import cKDTree
 from .association import Association, LandmarkMap, transform_geometry
 from .config.pipeline import PipelineConfig
 from .frames import matrix_to_rpy, rpy_to_matrix, wrap_angle
-from .fusion._so3 import exp_so3
+from .fusion import exp_so3
 from .icp import IcpResult, align, align_to_landmarks, sym_eig3
 from .landmarks.geometry import (
     CENTRE, KIND_ARC, KIND_LINE, NORMAL, NX, NY, OFFSET, RADIUS, S_MAX, S_MIN, TANGENT, kind_of,
@@ -337,10 +337,11 @@ class ScanMatcher:
         timer.lap("matching")
         ids = self._map_ids(dets, assoc)  # before the update may drop landmarks
         if assoc is not None and fit is not None and not is_reference:
-            self.map.update(dets, assoc, fit.translation, fit.angle, scan.t, prior.converged,
-                            fit.landmark_residuals,
-                            refine=self._refines_shape and measurement is not None
-                            and fit.converged)
+            self.map.update(
+                dets, assoc, fit.translation, fit.angle, scan.t,
+                converged=prior.converged, mean_residuals=fit.landmark_residuals,
+                refine=self._refines_shape and measurement is not None and fit.converged,
+            )
         if is_reference and status == "ok":
             status = "reference"
         return self._result(pre, dets, rpy, timer, status=status, measurement=measurement,

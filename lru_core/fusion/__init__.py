@@ -4,12 +4,17 @@ For the orchestrator: build a filter with :func:`make_filter` (``fusion.filter``
 default ESKF or the thesis baseline) and drive it through the :class:`MotionFilter`
 protocol (see :mod:`.interface`). :mod:`.kalman` holds the procedural Kalman steps and
 :mod:`.state` names the state layouts; :mod:`.synthetic` is a small generator for tests.
+Other packages use two helpers by their public names here: :func:`exp_so3` (rotation
+vector → matrix) and :func:`warm_up_kernels` (compile the filter's kernels before a runner
+needs them).
 """
 
 from __future__ import annotations
 
 from ..config.fusion import FusionConfig
 from ..types import Mount, Rig
+from ._kernels import warm_up_kernels as warm_up_kernels
+from ._so3 import exp_so3 as exp_so3
 from .eskf import Eskf as Eskf
 from .interface import FilterStats as FilterStats
 from .interface import MotionFilter as MotionFilter
@@ -44,5 +49,7 @@ __all__ = [
     "ThesisWienerKf",
     "UpdateReport",
     "UpdateResult",
+    "exp_so3",
     "make_filter",
+    "warm_up_kernels",
 ]

@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..config.fusion import FusionConfig, GateConfig
+from ..frames import rpy_to_matrix
 from ..types import ImuSample, Mount, Pose, PoseAxis, PoseMeasurement, PoseStatus
 from .kalman import chi2_threshold, sigma_threshold
 
@@ -168,8 +169,6 @@ class ImuFrameAdapter:
 
     def body_attitude_from_euler(self, euler: NDArray[np.float64]) -> NDArray[np.float64]:
         """R_WB from on-chip Euler angles (roll, pitch, yaw of the IMU in its world frame)."""
-        from ..frames import rpy_to_matrix
-
         R_WI = rpy_to_matrix(*np.asarray(euler, dtype=float))
         return R_WI @ self.R_BI.T
 

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from ..closing import ClosedOnExit
 from ..types import ImuSample, LaserScan, Rig, SensorSample
 from .format import FORMAT_NAME, FORMAT_VERSION, REQUIRED_TABLES, RecordingError
 
@@ -48,7 +49,7 @@ class TruthTrack:
         return pos, rpy
 
 
-class RecordingReader:
+class RecordingReader(ClosedOnExit):
     """Open a recording for reading; every problem becomes a :class:`RecordingError`."""
 
     def __init__(self, path: str | Path) -> None:
@@ -97,12 +98,6 @@ class RecordingReader:
 
     def close(self) -> None:
         self._db.close()
-
-    def __enter__(self) -> "RecordingReader":
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
 
     # -- sensor stream -------------------------------------------------------------------
     def iter_scans(self) -> Iterator[LaserScan]:

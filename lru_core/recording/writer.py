@@ -6,16 +6,16 @@ import datetime as _dt
 import sqlite3
 import threading
 from pathlib import Path
-from types import TracebackType
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..closing import ClosedOnExit
 from ..types import ImuSample, LaserScan, Pose, Rig
 from .format import FORMAT_NAME, FORMAT_VERSION, SCHEMA_SQL, RecordingError
 
 
-class RecordingWriter:
+class RecordingWriter(ClosedOnExit):
     """Append sensor samples, raw telegrams, truth and poses to a recording file.
 
     Thread-safe: a live runner may write from several threads. A background timer commits
@@ -142,17 +142,6 @@ class RecordingWriter:
             self._commit_locked(begin_next=False)
             self._closed = True
             self._db.close()
-
-    def __enter__(self) -> "RecordingWriter":
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
 
     # -- internals -----------------------------------------------------------------------
     def _execute(self, sql: str, params: tuple) -> None:

@@ -12,10 +12,10 @@ from __future__ import annotations
 import socket
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from types import TracebackType
 
 import numpy as np
 
+from ..closing import ClosedOnExit
 from ..config.telegrams import TelegramConfig
 from ..types import Pose
 from .errors import TelegramEncodeError
@@ -41,7 +41,7 @@ class TelegramSenderStats:
     last_error: str = ""
 
 
-class TelegramSender:
+class TelegramSender(ClosedOnExit):
     """Encodes each pose into the configured telegram kinds and sends them to their targets."""
 
     def __init__(self, config: TelegramConfig) -> None:
@@ -115,14 +115,3 @@ class TelegramSender:
 
     def close(self) -> None:
         self._sock.close()
-
-    def __enter__(self) -> "TelegramSender":
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()

@@ -13,12 +13,11 @@ checks catch what still gets through.
 
 from __future__ import annotations
 
-from types import TracebackType
-
+from ...closing import ClosedOnExit
 from .registers import I2C_ADDRESSES, SMBUS_BLOCK_MAX
 
 
-class SmbusRegisterBus:
+class SmbusRegisterBus(ClosedOnExit):
     """A BNO055 at ``address`` on ``/dev/i2c-<bus_number>``."""
 
     def __init__(self, bus_number: int = 1, address: int = 0x28) -> None:
@@ -50,14 +49,3 @@ class SmbusRegisterBus:
 
     def close(self) -> None:
         self._bus.close()
-
-    def __enter__(self) -> "SmbusRegisterBus":
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()

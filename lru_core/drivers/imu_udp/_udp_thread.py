@@ -5,11 +5,12 @@ from __future__ import annotations
 
 import socket
 import threading
-from types import TracebackType
 from typing import Self
 
+from ...closing import StoppedOnExit
 
-class UdpThread:
+
+class UdpThread(StoppedOnExit):
     """Owns ``_sock`` (a UDP socket) and runs ``_run`` on a daemon thread between
     :meth:`start` and :meth:`stop`; ``_run`` returns once ``_stop`` is set."""
 
@@ -32,17 +33,6 @@ class UdpThread:
             self._thread.join(timeout=2.0)
             self._thread = None
         self._sock.close()
-
-    def __enter__(self) -> Self:
-        return self.start()
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.stop()
 
     def _run(self) -> None:
         raise NotImplementedError

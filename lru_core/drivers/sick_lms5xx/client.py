@@ -25,6 +25,7 @@ import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
+from ...closing import StoppedOnExit
 from ...config.sick import SickScannerConfig
 from ...frames import scanner_to_sick_angle_deg
 from ...types import LaserScan
@@ -179,7 +180,7 @@ class _Connection:
                 self.client._handle_async(t, frame, tel)
 
 
-class SickClient:
+class SickClient(StoppedOnExit):
     """Client for one LMS5xx: a background thread that yields :class:`LaserScan` objects.
 
     ``for scan in client: ...`` or ``client.get(timeout)`` consume scans; ``on_scan(scan)`` is
@@ -261,12 +262,6 @@ class SickClient:
         self._stop.set()
         if self._thread is not None:
             self._thread.join(timeout)
-
-    def __enter__(self) -> "SickClient":
-        return self.start()
-
-    def __exit__(self, *exc: object) -> None:
-        self.stop()
 
     def get(self, timeout: float | None = None) -> LaserScan | None:
         """Next scan, or None if none arrives within ``timeout`` s."""

@@ -27,6 +27,7 @@ import time
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 
+from ...closing import StoppedOnExit
 from ...types import LaserScan
 from .protocol import (
     STLMS_MEASURING,
@@ -67,7 +68,7 @@ class RequestRecord:
     body: bytes = field(repr=False, default=b"")
 
 
-class SickEmulator:
+class SickEmulator(StoppedOnExit):
     """Emulated LMS5xx server. ``start()`` binds an ephemeral port (see :attr:`port`)."""
 
     def __init__(
@@ -156,12 +157,6 @@ class SickEmulator:
             self._server.close()
         for t in self._threads:
             t.join(2.0)
-
-    def __enter__(self) -> "SickEmulator":
-        return self.start()
-
-    def __exit__(self, *exc: object) -> None:
-        self.stop()
 
     @property
     def port(self) -> int:
