@@ -36,6 +36,7 @@ from .config.icp import IcpConfig
 from .landmarks.geometry import (
     CX, CY, KIND_ARC, NX, NY, OFFSET, RADIUS, ROW_SIZE, S_MAX, S_MIN, TX, TY,
 )
+from .landmarks.geometry import KIND_LINE as KIND_LINE  # noqa: F401 - older importers (backend)
 
 _LOSS = {"none": 0, "huber": 1, "cauchy": 2}
 
