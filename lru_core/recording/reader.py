@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..closing import ClosedOnExit
 from ..types import ImuSample, LaserScan, Rig, SensorSample
 from .format import FORMAT_NAME, FORMAT_VERSION, REQUIRED_TABLES, TABLE_COLUMNS, RecordingError
 
@@ -102,7 +103,7 @@ class RecordedEvent:
     """The JSON ``data`` decoded; the text itself when it is not JSON; None when NULL."""
 
 
-class RecordingReader:
+class RecordingReader(ClosedOnExit):
     """Open a recording for reading; every problem becomes a :class:`RecordingError`."""
 
     def __init__(self, path: str | Path) -> None:
@@ -162,12 +163,6 @@ class RecordingReader:
 
     def close(self) -> None:
         self._db.close()
-
-    def __enter__(self) -> "RecordingReader":
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
 
     # -- sensor stream -------------------------------------------------------------------
     def iter_scans(
