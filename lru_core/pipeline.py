@@ -19,13 +19,14 @@ No I/O, no clocks: the same samples and config give the same poses, bit for bit.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
 
 import numpy as np
 
 from .config import PipelineConfig
+from .config.preprocess import ScanBox
 from .fusion import MotionFilter, UpdateReport, make_filter
 from .fusion._kernels import warm_up_kernels
 from .scan_matching import LandmarkView, ScanMatcher, ScanMatchResult, ScanPrior
@@ -78,6 +79,24 @@ class LruPipeline:
         self._pending: list[tuple[float, str, object]] = []
         """Map anchors (with their prior pose) and measurements waiting for the IMU to reach
         their time, in time order."""
+
+    def boxes(self, scanner: str) -> tuple[ScanBox, ...]:
+        """The include and exclude boxes ``scanner``'s next scan is cut with."""
+        return self._matcher(scanner).boxes
+
+    def set_boxes(self, scanner: str, boxes: Sequence[ScanBox]) -> None:
+        """Replace ``scanner``'s boxes (at most 16; dicts are accepted too). Validated here
+        (:class:`~lru_core.config.ConfigError` naming the key, nothing changed); applied as
+        one set from that scanner's next scan on, never part-way through a scan."""
+        self._matcher(scanner).set_boxes(boxes)
+
+    def _matcher(self, scanner: str) -> ScanMatcher:
+        try:
+            return self.matchers[scanner]
+        except KeyError:
+            raise KeyError(
+                f"no scanner {scanner!r} in the rig (scanners: {', '.join(sorted(self.matchers))})"
+            ) from None
 
     def step(self, sample: SensorSample) -> PipelineOutput:
         if isinstance(sample, ImuSample):

@@ -2,8 +2,9 @@
 
 Per beam: polar → S (eq. 4.1–4.2) → B through the mount → de-skew to the scan's first-beam
 time → rotate by the estimated attitude (levelling, :mod:`lru_core.projection`) → keep the
-plane's two components → static box relative to the vessel, and optionally a dynamic box
-fixed to the target (thesis 4.2.2). One compiled pass over the beams.
+plane's two components → the scanner's include and exclude boxes, each fixed to the vessel
+or to the target (:class:`~lru_core.config.preprocess.ScanBox`), and optionally the dynamic
+box round the landmark map (thesis 4.2.2). One compiled pass over the beams.
 
 De-skew: beam i is measured ``dt_i`` after the first beam, from a body that has moved by
 ``v·dt_i`` (v in L) and turned by ``ω·dt_i`` (ω in B). The same static point seen from the
@@ -12,6 +13,7 @@ body at the first-beam time is ``p_B + (ω × p_B)·dt_i`` rotated to L, plus ``
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -19,7 +21,7 @@ import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .config.preprocess import PreprocessConfig
+from .config.preprocess import PreprocessConfig, ScanBox
 from .frames import beam_angles, beam_time_offsets, rpy_to_matrix
 from .projection import PLANE_AXES, Projection
 from .types import LaserScan, Mount
@@ -54,6 +56,65 @@ class PreprocessedScan:
     def count(self) -> int:
         return int(self.points.shape[0])
 
+    @property
+    def n_dropped(self) -> int:
+        """Echoes within the range limits that the boxes dropped."""
+        return self.n_echo - self.count
+
+
+@dataclass(frozen=True)
+class BoxSet:
+    """A scanner's boxes as the kernel reads them; build once per change, share freely."""
+
+    boxes: tuple[ScanBox, ...]
+    bounds: NDArray[np.float64]
+    """(K, 4) ``(first_min, first_max, second_min, second_max)``, m."""
+    include: NDArray[np.bool_]
+    """(K,) True for include boxes, False for exclude ("blanking") boxes."""
+    target: NDArray[np.bool_]
+    """(K,) True for boxes fixed in L, False for boxes fixed to the vessel."""
+
+    @classmethod
+    def of(cls, boxes: Sequence[ScanBox]) -> "BoxSet":
+        boxes = tuple(boxes)
+        arrays = (
+            np.array([b.as_tuple() for b in boxes], dtype=np.float64).reshape(-1, 4),
+            np.array([b.kind == "include" for b in boxes], dtype=np.bool_),
+            np.array([b.frame == "target" for b in boxes], dtype=np.bool_),
+        )
+        for a in arrays:
+            a.setflags(write=False)
+        return cls(boxes, *arrays)
+
+
+@lru_cache(maxsize=64)
+def _box_set(boxes: tuple[ScanBox, ...]) -> BoxSet:
+    return BoxSet.of(boxes)
+
+
+def points_in_boxes(
+    points: ArrayLike, boxes: BoxSet, heading: float = 0.0, plane_pos: ArrayLike = (0.0, 0.0)
+) -> NDArray[np.bool_]:
+    """(N,) which levelled plane points (N, 2) the boxes keep: inside an include box and in
+    no exclude box. ``heading`` (rad) is the yaw undone for vessel-fixed boxes (horizontal
+    scanner; 0 for a vertical one); ``plane_pos`` (2,) is B's position in L's plane axes,
+    added for target-fixed boxes. The same rule as the preprocessing kernel, for display."""
+    p = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    c, s = np.cos(heading), np.sin(heading)
+    vessel = np.column_stack([c * p[:, 0] + s * p[:, 1], -s * p[:, 0] + c * p[:, 1]])
+    fixed = p + np.asarray(plane_pos, dtype=np.float64).reshape(2)
+    included = np.zeros(p.shape[0], dtype=bool)
+    excluded = np.zeros(p.shape[0], dtype=bool)
+    for k in range(boxes.bounds.shape[0]):
+        q = fixed if boxes.target[k] else vessel
+        lo_a, hi_a, lo_b, hi_b = boxes.bounds[k]
+        inside = (q[:, 0] >= lo_a) & (q[:, 0] <= hi_a) & (q[:, 1] >= lo_b) & (q[:, 1] <= hi_b)
+        if boxes.include[k]:
+            included |= inside
+        else:
+            excluded |= inside
+    return included & ~excluded
+
 
 @lru_cache(maxsize=16)
 def _beam_tables(
@@ -69,7 +130,8 @@ def _beam_tables(
 @numba.njit(cache=True, fastmath=False)
 def _preprocess_kernel(  # noqa: PLR0913
     ranges, cos_t, sin_t, dt, r_bs, t_bs, r_lb, velocity, omega, deskew, axis_b,
-    box, box_cos, box_sin, dyn_box, use_dyn, plane_pos, min_range, max_range,
+    box_bounds, box_include, box_target, box_cos, box_sin, dyn_box, use_dyn, plane_pos,
+    min_range, max_range,
 ):  # pragma: no cover - compiled
     n = ranges.shape[0]
     pts = np.empty((n, 2))
@@ -105,14 +167,26 @@ def _preprocess_kernel(  # noqa: PLR0913
             lz += velocity[2] * d
         pa = lx
         pb = ly if axis_b == 1 else lz
-        # The static box is relative to the vessel: undo the heading before testing.
+        # Vessel-fixed boxes: undo the heading before testing; target-fixed ones: in L.
         xa = box_cos * pa + box_sin * pb
         xb = -box_sin * pa + box_cos * pb
-        if xa < box[0] or xa > box[1] or xb < box[2] or xb > box[3]:
+        ga = pa + plane_pos[0]
+        gb = pb + plane_pos[1]
+        included = False
+        excluded = False
+        for j in range(box_bounds.shape[0]):
+            u = ga if box_target[j] else xa
+            w = gb if box_target[j] else xb
+            if (box_bounds[j, 0] <= u <= box_bounds[j, 1]
+                    and box_bounds[j, 2] <= w <= box_bounds[j, 3]):
+                if box_include[j]:
+                    included = True
+                else:
+                    excluded = True
+                    break
+        if excluded or not included:
             continue
         if use_dyn:
-            ga = pa + plane_pos[0]
-            gb = pb + plane_pos[1]
             if ga < dyn_box[0] or ga > dyn_box[1] or gb < dyn_box[2] or gb > dyn_box[3]:
                 continue
         pts[k, 0] = pa
@@ -145,6 +219,7 @@ def preprocess_scan(
     angular_rate: ArrayLike | None = None,
     dynamic_box: tuple[float, float, float, float] | None = None,
     rotation_mount: NDArray[np.float64] | None = None,
+    boxes: BoxSet | Sequence[ScanBox] | None = None,
 ) -> PreprocessedScan:
     """Levelled, de-skewed, boxed points of ``scan``.
 
@@ -152,7 +227,8 @@ def preprocess_scan(
     (rad/s, B) are the filter's estimates at ``scan.t``. ``dynamic_box`` is
     ``(a_min, a_max, b_min, b_max)`` in L's plane axes (m), applied when
     ``cfg.dynamic_box`` is on. ``rotation_mount`` may pass a cached ``mount.rotation``.
-    None means zero for each estimate.
+    None means zero for each estimate. ``boxes`` replaces the configured boxes of the scanner
+    (``cfg.boxes_for(scan.scanner)``), e.g. the operator's.
     """
     rpy = _vec3(attitude_rpy)
     if not cfg.level:
@@ -167,6 +243,9 @@ def preprocess_scan(
     a, b = PLANE_AXES[projection]
     pos = _vec3(position)
     use_dyn = bool(cfg.dynamic_box and dynamic_box is not None)
+    if boxes is None:
+        boxes = cfg.boxes_for(scan.scanner)
+    box_set = boxes if isinstance(boxes, BoxSet) else _box_set(tuple(boxes))
     pts, lev, idx, n_echo = _preprocess_kernel(
         scan.ranges,
         cos_t,
@@ -179,7 +258,9 @@ def preprocess_scan(
         _vec3(angular_rate),
         cfg.deskew,
         axis_b,
-        np.array(cfg.box_for(scan.scanner).as_tuple()),
+        box_set.bounds,
+        box_set.include,
+        box_set.target,
         np.cos(heading),
         np.sin(heading),
         np.array(dynamic_box if use_dyn else (0.0, 0.0, 0.0, 0.0), dtype=float),

@@ -25,8 +25,10 @@ from __future__ import annotations
 
 import time
 import zlib
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -34,12 +36,13 @@ from scipy.spatial import cKDTree
 
 from .association import LandmarkMap, transform_geometry
 from .config.pipeline import PipelineConfig
+from .config.preprocess import ScanBox, validate_boxes
 from .frames import matrix_to_rpy, rpy_to_matrix, wrap_angle
 from .fusion._so3 import exp_so3
 from .icp import KIND_LINE, IcpResult, align, align_to_landmarks, estimate_normals, sym_eig3
 from .landmarks.ransac import detect_landmarks
 from .landmarks.types import ArcLandmark, LandmarkKind, LandmarkSet
-from .preprocess import PreprocessedScan, preprocess_scan
+from .preprocess import BoxSet, PreprocessedScan, preprocess_scan
 from .projection import (
     PLANE_AXES,
     Projection,
@@ -138,6 +141,10 @@ class ScanMatchResult:
     """(d, 6) unit pose-space directions (x, y, z, roll, pitch, yaw; angle scaled by
     ``observability_length_m``) the scene did not constrain; (0, 6) if none."""
     timings: StageTimings
+    points_kept: int = 0
+    """Echoes within the range limits that the boxes kept (they entered detection)."""
+    points_dropped: int = 0
+    """Echoes within the range limits that the boxes dropped."""
     map_t: float | None = None
     """For the reference scan: the mean beam time of the landmark points the map was built
     from, s (the instant the map describes; see :meth:`ScanMatcher.process`)."""
@@ -232,6 +239,7 @@ class ScanMatcher:
             self.mount, cfg.preprocess.projection_for(scanner)
         )
         self._rotation_mount = self.mount.rotation
+        self._box_set = BoxSet.of(cfg.preprocess.boxes_for(scanner))
         self.rng = np.random.default_rng([cfg.landmarks.seed, zlib.crc32(scanner.encode())])
         self.map = LandmarkMap(cfg.association)
         self.reference_t: float | None = None
@@ -250,6 +258,18 @@ class ScanMatcher:
     @property
     def has_reference(self) -> bool:
         return self.reference_t is not None
+
+    @property
+    def boxes(self) -> tuple[ScanBox, ...]:
+        """The include and exclude boxes the next scan is cut with."""
+        return self._box_set.boxes
+
+    def set_boxes(self, boxes: Sequence[ScanBox | Mapping[str, Any]]) -> None:
+        """Replace this scanner's boxes (validated; :class:`ConfigError` names the key).
+
+        One reference assignment: a scan already in :meth:`process` keeps the set it read at
+        its start, the next scan uses the new one, whichever thread calls this."""
+        self._box_set = BoxSet.of(validate_boxes(boxes, key=f"boxes.{self.scanner}"))
 
     def reset(self) -> None:
         """Forget the reference and the map."""
@@ -280,6 +300,7 @@ class ScanMatcher:
         if scan.scanner != self.scanner:
             raise ValueError(f"scan from {scan.scanner!r} given to the {self.scanner!r} matcher")
         is_reference = not self.has_reference
+        box_set = self._box_set  # read once: a concurrent set_boxes waits for the next scan
         rpy = _vec3(prior.rpy).copy()
         position = _vec3(prior.position)
         if is_reference and not prior.reference_from_prior:
@@ -303,6 +324,7 @@ class ScanMatcher:
             prior.angular_rate,
             dynamic_box=dyn,
             rotation_mount=self._rotation_mount,
+            boxes=box_set,
         )
         t_pre = time.perf_counter()
         viewpoint = scanner_origin_in_plane(self.mount, rpy, self.projection)
@@ -449,6 +471,8 @@ class ScanMatcher:
             n_inliers=fit.n_inliers if fit is not None else 0,
             landmarks_used=fit.landmarks_used if fit is not None else 0,
             dropped_directions=dropped,
+            points_kept=pre.count,
+            points_dropped=pre.n_dropped,
             timings=StageTimings(
                 preprocess=t_pre - t_start,
                 landmarks=t_lm - t_pre,

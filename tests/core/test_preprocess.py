@@ -37,11 +37,12 @@ def test_polar_to_cartesian_and_no_echo_dropped():
     np.testing.assert_allclose(pre.points[:, 1], 5.0 * np.sin(theta), atol=1e-6)
 
 
-def test_static_box_default_is_the_thesis_box():
-    # One return per beam at 10 m: only beams with x in [6.5, 13] survive.
-    pre = preprocess_scan(_scan(np.full(1141, 10.0)), H, PreprocessConfig(), "xy")
-    assert np.all(pre.points[:, 0] >= 6.5) and np.all(pre.points[:, 0] <= 13.0)
-    expected = np.count_nonzero(10 * np.cos(np.deg2rad(-95 + np.arange(1141) / 6)) >= 6.5)
+def test_static_box_default_covers_20_m():
+    # One return per beam at 16 m: only beams with x in [6.5, 20] and |y| <= 15 survive.
+    pre = preprocess_scan(_scan(np.full(1141, 16.0)), H, PreprocessConfig(), "xy")
+    assert np.all(pre.points[:, 0] >= 6.5) and np.all(pre.points[:, 0] <= 20.0)
+    theta = np.deg2rad(-95 + np.arange(1141) / 6)
+    expected = np.count_nonzero((16 * np.cos(theta) >= 6.5) & (np.abs(16 * np.sin(theta)) <= 15))
     assert pre.count == expected
 
 
