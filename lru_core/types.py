@@ -193,6 +193,24 @@ class Pose:
     covariance: NDArray[np.float64]
     """(6, 6) covariance of (x, y, z, roll, pitch, yaw), m² / rad²."""
     status: PoseStatus
+    """Health of the measured axes (see :meth:`axis_status` for each axis)."""
+    unmeasured: frozenset[int] = frozenset()
+    """:class:`PoseAxis` values that no sensor has measured lately (no laser information in
+    that direction, or no IMU for roll/pitch): their value is a coast or a default and
+    their σ in ``covariance`` grows; they are at best DEGRADED."""
+
+    def axis_status(self, axis: int) -> PoseStatus:
+        """The status of one :class:`PoseAxis`: the pose's, but DEGRADED where unmeasured."""
+        if axis in self.unmeasured and self.status in (PoseStatus.OK, PoseStatus.DEGRADED):
+            return PoseStatus.DEGRADED
+        return PoseStatus(self.status)
+
+    def axes(self) -> dict[str, tuple[PoseStatus, bool]]:
+        """``{axis name: (status, measured)}`` in :data:`AXIS_NAMES` order."""
+        return {
+            name: (self.axis_status(i), i not in self.unmeasured)
+            for i, name in enumerate(AXIS_NAMES)
+        }
 
     def as_row_deg(self) -> list[float]:
         """``[t, x, y, z, roll_deg, pitch_deg, yaw_deg]`` for CSV and telegram edges."""
@@ -208,6 +226,10 @@ class PoseAxis(enum.IntEnum):
     ROLL = 3
     PITCH = 4
     YAW = 5
+
+
+AXIS_NAMES = ("x", "y", "z", "roll", "pitch", "yaw")
+"""Names of the :class:`PoseAxis` values, in order (telegrams, CSV, console)."""
 
 
 @dataclass(frozen=True)

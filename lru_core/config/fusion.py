@@ -13,6 +13,8 @@ from typing import Literal
 from pydantic import Field
 
 from ._base import StrictModel
+from .axes import AxesConfig
+from .laser_only import LaserOnlyConfig
 
 Vec3 = tuple[float, float, float]
 
@@ -357,4 +359,12 @@ class FusionConfig(StrictModel):
 
     thesis: ThesisKfConfig = Field(
         default_factory=ThesisKfConfig, description="Thesis baseline settings."
+    )
+    axes: AxesConfig = Field(
+        default_factory=AxesConfig, description="When an output axis counts as measured."
+    )
+    laser_only: LaserOnlyConfig = Field(
+        default_factory=LaserOnlyConfig,
+        description="The filter of the laser-only mode (no IMU: x, y, yaw from the "
+        "horizontal scanner).",
     )

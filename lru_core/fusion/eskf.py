@@ -945,6 +945,11 @@ class Eskf(FilterBookkeeping):
             return math.inf
         return float(math.sqrt(max(self._P[0, 0], self._P[1, 1], self._P[2, 2])))
 
+    def _position_sigmas(self) -> NDArray[np.float64]:
+        if not self._initialised:
+            return np.full(3, math.inf)
+        return np.sqrt(np.diag(self._P)[POS])
+
     def pose(self, t: float | None = None) -> Pose:
         """The output at ``t`` (default: the last IMU sample). Within ``max_extrapolation_s``
         after the state time it extrapolates at constant velocity and rate."""
@@ -972,7 +977,8 @@ class Eskf(FilterBookkeeping):
         return Pose(
             t=t, position=p, rpy=rpy, velocity=x.v.copy(), angular_rate=rate,
             covariance=cov,
-            status=self._tracker.status(t, self._position_sigma()),
+            status=self._tracker.status(t, self._position_sigmas()),
+            unmeasured=self._tracker.axes.unmeasured(t, self._position_sigmas()),
         )
 
 

@@ -12,7 +12,7 @@ The orchestrator builds a filter with :func:`lru_core.fusion.make_filter` and dr
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 
 from ..config.fusion import FusionConfig, GateConfig
 from ..types import ImuSample, Mount, Pose, PoseAxis, PoseMeasurement, PoseStatus
+from .axes import GRAVITY_AXES, TRANSLATION_AXES, AxisTracker
 from .kalman import chi2_threshold, sigma_threshold
 
 
@@ -247,9 +248,16 @@ class LaserGate:
 
 
 class StatusTracker:
-    """INITIALISING → OK → DEGRADED → LOST from update timing and the position σ."""
+    """INITIALISING → OK → DEGRADED → LOST from update timing and the position σ of the
+    measured axes, and which axes are measured (:class:`~.axes.AxisTracker`): an unmeasured
+    axis is flagged and DEGRADED on its own instead of taking the whole pose to LOST."""
 
-    def __init__(self, cfg: FusionConfig, ok_position_sigma_m: float | None = None) -> None:
+    def __init__(
+        self,
+        cfg: FusionConfig,
+        ok_position_sigma_m: float | None = None,
+        gravity_axes: Iterable[PoseAxis] = GRAVITY_AXES,
+    ) -> None:
         self.cfg = cfg
         self.ok_position_sigma_m = (
             cfg.ok_position_sigma_m if ok_position_sigma_m is None else ok_position_sigma_m
@@ -258,12 +266,28 @@ class StatusTracker:
         self.last_accept_t: float | None = None
         self.accepted_since_reference = 0
         self.reached_ok = False
+        self.axes = AxisTracker(cfg.axes, gravity_axes, cfg.lost_position_sigma_m)
 
     def reset_reference(self, t: float) -> None:
         self.reference_t = t
         self.last_accept_t = t
         self.accepted_since_reference = 0
         self.reached_ok = False
+        self.axes.reset_reference(t)
+
+    def observe(self, measurement: PoseMeasurement) -> None:
+        """An accepted measurement: which axes it measured."""
+        self.axes.observe(measurement)
+
+    def measured_position_sigma(self, t: float, sigmas: float | Sequence[float]) -> float:
+        """The largest σ among the measured translation axes (``sigmas``: σ of x, y, z, m);
+        all three while none is measured. A float is taken as it is."""
+        values = np.atleast_1d(np.asarray(sigmas, dtype=float))
+        if values.size != 3:
+            return float(values.max())
+        unmeasured = self.axes.unmeasured(t, values)
+        measured = [int(a) for a in TRANSLATION_AXES if a not in unmeasured]
+        return float(values[measured].max() if measured else values.max())
 
     def accepted(self, t: float) -> None:
         if self.last_accept_t is None or t > self.last_accept_t:
@@ -276,9 +300,12 @@ class StatusTracker:
             return False
         return t - self.last_accept_t > self.cfg.degraded_after_s
 
-    def status(self, t: float, position_sigma_m: float) -> PoseStatus:
+    def status(self, t: float, position_sigma_m: float | Sequence[float]) -> PoseStatus:
+        """``position_sigma_m``: the position σ, or σ of (x, y, z) to judge the measured
+        axes only."""
         if self.reference_t is None or self.last_accept_t is None:
             return PoseStatus.INITIALISING
+        position_sigma_m = self.measured_position_sigma(t, position_sigma_m)
         since = t - self.last_accept_t
         if since > self.cfg.lost_after_s or position_sigma_m > self.cfg.lost_position_sigma_m:
             return PoseStatus.LOST
@@ -332,12 +359,22 @@ class FilterBookkeeping:
 
     @property
     def status(self) -> PoseStatus:
-        return self._tracker.status(self._t, self._position_sigma())
+        return self._tracker.status(self._t, self._position_sigmas())
+
+    def unmeasured(self, t: float | None = None) -> frozenset[int]:
+        """The :class:`~lru_core.types.PoseAxis` values not measured at ``t`` (default: now)."""
+        sigmas = self._position_sigmas()
+        return self._tracker.axes.unmeasured(
+            self._t if t is None else float(t), sigmas if np.size(sigmas) == 3 else None
+        )
 
     def update(self, measurement: PoseMeasurement) -> UpdateReport:
-        """Gate and apply one laser measurement; every report is counted in ``stats``."""
+        """Gate and apply one laser measurement; every report is counted in ``stats``, and
+        an accepted one tells the status which axes it measured."""
         report = self._update(measurement)
         self._stats.count(report)
+        if report.accepted:
+            self._tracker.observe(measurement)
         return report
 
     def _update(self, measurement: PoseMeasurement) -> UpdateReport:
@@ -345,3 +382,8 @@ class FilterBookkeeping:
 
     def _position_sigma(self) -> float:
         raise NotImplementedError
+
+    def _position_sigmas(self) -> float | Sequence[float]:
+        """σ of (x, y, z), m, so the status can judge the measured axes only; a filter
+        without per-axis σ returns its one position σ."""
+        return self._position_sigma()

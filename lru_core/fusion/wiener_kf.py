@@ -307,4 +307,5 @@ class ThesisWienerKf(FilterBookkeeping):
             angular_rate=self._rate.copy(),
             covariance=cov,
             status=self._tracker.status(t, self._position_sigma()),
+            unmeasured=self._tracker.axes.unmeasured(t),
         )

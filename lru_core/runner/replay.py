@@ -18,14 +18,15 @@ from numpy.typing import NDArray
 from ..config import PipelineConfig
 from ..pipeline import LruPipeline, PipelineOutput, warm_up_pipeline
 from ..sources import SampleSource
-from ..types import LaserScan, Pose, SensorSample
+from ..types import AXIS_NAMES, LaserScan, Pose, SensorSample
 
 CSV_COLUMNS = [
     "t", "x", "y", "z", "roll", "pitch", "yaw",
     "vx", "vy", "vz", "sigma_x", "sigma_y", "sigma_z",
-    "sigma_roll", "sigma_pitch", "sigma_yaw", "status",
+    "sigma_roll", "sigma_pitch", "sigma_yaw", "status", "unmeasured",
 ]
-"""Columns of the pose CSV: s, m, deg, m/s, m, deg, status name."""
+"""Columns of the pose CSV: s, m, deg, m/s, m, deg, status name, and the axes not measured
+(names separated by spaces, e.g. ``z roll pitch``; empty when all are)."""
 
 
 @dataclass
@@ -110,7 +111,8 @@ def pose_csv_row(pose: Pose) -> list[str]:
         *np.rad2deg(sigma[3:]),
     ]
     # repr-exact floats keep replays byte-comparable.
-    return [repr(float(v)) for v in values] + [pose.status.value]
+    unmeasured = " ".join(AXIS_NAMES[a] for a in sorted(pose.unmeasured))
+    return [repr(float(v)) for v in values] + [pose.status.value, unmeasured]
 
 
 def write_pose_csv(poses: list[Pose], path: str | Path) -> None:

@@ -10,8 +10,17 @@ z up), ZYX Euler angles. Keys::
                                                   # pitch + = nose (B +x) DOWN, yaw + = ccw
      "vx": .., "vy": .., "vz": ..,                # m/s, velocity of B's origin in L (vz + up)
      "wx_deg_s": .., "wy_deg_s": .., "wz_deg_s": ..,  # body angular rate, deg/s
-     "covariance": [[..6..] x 6]}                 # of (x, y, z, roll, pitch, yaw) in SI:
+     "covariance": [[..6..] x 6],                 # of (x, y, z, roll, pitch, yaw) in SI:
                                                   # m², m·rad, rad² (not degrees)
+     "axes": {"x": {"status": "OK", "measured": true}, ..., "z": {"status": "DEGRADED",
+              "measured": false}, ...}}           # per axis (x, y, z, roll, pitch, yaw)
+
+``status`` is the pose's, judged on its measured axes; ``axes`` gives each axis its own: an
+axis no sensor measures lately (e.g. heave when the vertical scanner sees nothing
+horizontal, or z, roll and pitch in laser-only mode) has ``measured: false``, is at best
+DEGRADED, and its covariance grows, so a display can say "heave not measured" instead of
+showing a confident number. A datagram without ``axes`` (older senders) decodes as every
+axis measured.
 
 ``t`` is the pose time on the LRU's monotonic clock, s. Non-finite numbers are sent as
 ``null``.
@@ -25,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-from ..types import Pose, PoseStatus
+from ..types import AXIS_NAMES, Pose, PoseStatus
 
 JSON_TYPE = "lru.state"
 JSON_VERSION = 1
@@ -63,6 +72,10 @@ def json_state(pose: Pose, seq: int) -> dict[str, Any]:
         "wy_deg_s": _finite(wy),
         "wz_deg_s": _finite(wz),
         "covariance": [[_finite(v) for v in row] for row in np.asarray(pose.covariance)],
+        "axes": {
+            name: {"status": status.value, "measured": measured}
+            for name, (status, measured) in pose.axes().items()
+        },
     }
 
 
@@ -87,6 +100,13 @@ def decode_json_state(data: bytes | str) -> tuple[int, Pose]:
         )
         if cov.shape != (6, 6):
             raise JsonStateError(f"covariance must be 6×6, got {cov.shape}")
+        axes = obj.get("axes") or {}
+        if not isinstance(axes, dict):
+            raise JsonStateError("axes must be an object")
+        unmeasured = frozenset(
+            i for i, name in enumerate(AXIS_NAMES)
+            if isinstance(axes.get(name), dict) and axes[name].get("measured") is False
+        )
         pose = Pose(
             t=num("t"),
             position=np.array([num("x"), num("y"), num("z")]),
@@ -95,6 +115,7 @@ def decode_json_state(data: bytes | str) -> tuple[int, Pose]:
             angular_rate=np.deg2rad([num("wx_deg_s"), num("wy_deg_s"), num("wz_deg_s")]),
             covariance=cov,
             status=PoseStatus(obj["status"]),
+            unmeasured=unmeasured,
         )
         return int(obj["seq"]), pose
     except JsonStateError:

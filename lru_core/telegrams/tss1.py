@@ -16,8 +16,10 @@ toward the target; "port" = B's +y, to the left looking along x; see
   complement hex, 1 LSB = 0.0625 cm/s² (±20.48 m/s²).
 * ``M HHHH`` heave: ``z`` of the pose (L frame), **positive up** ("positive when elevated",
   "above datum"), sign ``' '``/``'-'`` and four digits in cm (±99.99 m).
-* ``Q`` status, from :class:`~lru_core.types.PoseStatus` (TSS letters; upper case = settled,
-  lower case = settling / unstable):
+* ``Q`` status, from the :class:`~lru_core.types.PoseStatus` of the axes this telegram
+  carries — heave (z), roll and pitch: the worst of the three (:func:`tss1_pose_status`), so
+  an unmeasured heave sends ``U`` although the pose's own status is OK (TSS letters; upper
+  case = settled, lower case = settling / unstable):
 
   ========================  ======  ========================================================
   PoseStatus                letter  TSS meaning used
@@ -41,7 +43,7 @@ from __future__ import annotations
 
 import math
 
-from ..types import Pose, PoseStatus
+from ..types import Pose, PoseAxis, PoseStatus
 from .errors import require_finite_pose
 
 TSS1_LENGTH = 27
@@ -57,6 +59,17 @@ TSS1_STATUS = {
     PoseStatus.LOST: "u",
 }
 """Status letter per pose status (see module docstring)."""
+
+
+_SEVERITY = {PoseStatus.OK: 0, PoseStatus.INITIALISING: 1, PoseStatus.DEGRADED: 2,
+             PoseStatus.LOST: 3}
+TSS1_AXES = (PoseAxis.Z, PoseAxis.ROLL, PoseAxis.PITCH)
+"""The axes a TSS1 telegram carries; its one status letter is theirs."""
+
+
+def tss1_pose_status(pose: Pose) -> PoseStatus:
+    """The worst per-axis status of heave, roll and pitch."""
+    return max((pose.axis_status(a) for a in TSS1_AXES), key=_SEVERITY.__getitem__)
 
 
 class Tss1ParseError(ValueError):
@@ -94,7 +107,7 @@ def encode_tss1(
     text = (
         f":{h_counts:02X}{v_counts & 0xFFFF:04X}"
         f" {_signed_digits(float(pose.position[2]), HEAVE_LSB_M)}"
-        f"{TSS1_STATUS[PoseStatus(pose.status)]}"
+        f"{TSS1_STATUS[tss1_pose_status(pose)]}"
         f"{_signed_digits(math.degrees(tss1_roll(roll, pitch)), ANGLE_LSB_DEG)}"
         f" {_signed_digits(-math.degrees(pitch), ANGLE_LSB_DEG)}\r\n"
     )

@@ -1,0 +1,132 @@
+"""Per-axis status (issue 11): an axis no sensor measures is flagged, DEGRADED on its own,
+and its σ grows honestly, while the measured axes stay OK and are sent."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from lru_core.config import load_config
+from lru_core.evaluation.metrics import error_report
+from lru_core.fusion.axes import measured_axes
+from lru_core.runner.replay import pose_csv_row, replay
+from lru_core.sim import simulate
+from lru_core.sim.scenario import scenario_from_dict
+from lru_core.sources import InMemorySource
+from lru_core.telegrams.json_state import decode_json_state, encode_json_state
+from lru_core.telegrams.tss1 import encode_tss1, parse_tss1
+from lru_core.types import Pose, PoseAxis, PoseMeasurement, PoseStatus
+
+X, Y, Z, ROLL, PITCH, YAW = PoseAxis
+
+
+def _rows(*rows, sigma=0.002):
+    h = np.array(rows, dtype=float)
+    return PoseMeasurement(1.0, "s", np.zeros(len(rows)), h, np.eye(len(rows)) * sigma**2)
+
+
+def test_measured_axes_come_from_the_information_not_from_which_columns_are_set():
+    unit = np.eye(6)
+    assert measured_axes(_rows(unit[X], unit[Y], unit[YAW]), 0.05, 0.005) == (X, Y, YAW)
+    # A wall at 30°: only x cos α + y sin α (and yaw). Neither x nor y alone.
+    oblique = np.cos(0.5) * unit[X] + np.sin(0.5) * unit[Y]
+    assert measured_axes(_rows(oblique, unit[YAW]), 0.05, 0.005) == (YAW,)
+    # Two walls at different angles pin both down again.
+    other = np.cos(-0.7) * unit[X] + np.sin(-0.7) * unit[Y]
+    assert measured_axes(_rows(oblique, other), 0.05, 0.005) == (X, Y)
+    # A row too weak to count.
+    assert measured_axes(_rows(unit[Z], sigma=0.2), 0.05, 0.005) == ()
+
+
+def _pose(status=PoseStatus.OK, unmeasured=frozenset()):
+    return Pose(2.0, np.array([0.1, -0.2, 0.3]), np.deg2rad([1.0, -2.0, 3.0]), np.zeros(3),
+                np.zeros(3), np.eye(6) * 1e-4, status, unmeasured=frozenset(unmeasured))
+
+
+def test_per_axis_status_in_the_json_telegram_tss1_and_csv():
+    pose = _pose(unmeasured={Z})
+    assert pose.axis_status(Z) is PoseStatus.DEGRADED and pose.axis_status(X) is PoseStatus.OK
+    obj = json.loads(encode_json_state(pose, 3))
+    assert obj["status"] == "OK"
+    assert obj["axes"]["z"] == {"status": "DEGRADED", "measured": False}
+    assert all(obj["axes"][a] == {"status": "OK", "measured": True}
+               for a in ("x", "y", "roll", "pitch", "yaw"))
+    assert decode_json_state(encode_json_state(pose, 3))[1].unmeasured == {Z}
+    # TSS1 carries heave, roll and pitch: its one letter is theirs (unaided heave: U).
+    assert parse_tss1(encode_tss1(pose))["status"] == "U"
+    assert parse_tss1(encode_tss1(_pose(unmeasured={YAW})))["status"] == "F"
+    assert parse_tss1(encode_tss1(_pose(PoseStatus.LOST, {Z})))["status"] == "u"
+    assert pose_csv_row(_pose(unmeasured={Z, ROLL, PITCH}))[-1] == "z roll pitch"
+    assert pose_csv_row(_pose())[-1] == ""
+    # An older sender without "axes" decodes as every axis measured.
+    del obj["axes"]
+    assert decode_json_state(json.dumps(obj))[1].unmeasured == frozenset()
+
+
+def _pillar(name, x, y):
+    return {"name": name, "type": "cylinder", "center_m": [x, y, 0.0], "axis": "z",
+            "radius_m": 0.18, "length_m": 12.0}
+
+
+@pytest.fixture(scope="module")
+def no_heave_run():
+    """Pillars and a wall for the horizontal scanner; in the vertical plane only that wall
+    (a vertical line, which says nothing about heave) and two thin slabs seen edge-on
+    (a few points each, no line): heave is unobservable."""
+    primitives = [
+        _pillar("a", 8.0, -2.5), _pillar("b", 9.5, 1.5), _pillar("c", 11.0, 3.5),
+        _pillar("d", 10.0, -5.0),
+        {"name": "wall", "type": "plane", "center_m": [12.5, 0.0, 0.0],
+         "normal": [1.0, 0.0, 0.0], "size_m": [20.0, 12.0]},
+        {"name": "slab_high", "type": "box", "center_m": [9.0, 0.0, 2.5],
+         "size_m": [0.25, 6.0, 0.03]},
+        {"name": "slab_low", "type": "box", "center_m": [10.0, 0.0, -2.5],
+         "size_m": [0.25, 6.0, 0.03]},
+    ]
+    scenario = scenario_from_dict({
+        "name": "no_heave", "description": "heave unobservable", "duration_s": 7.0,
+        "platform": {"name": "no_heave", "description": "pillars, wall, thin slabs",
+                     "primitives": primitives},
+        "motion": {"type": "jonswap", "hs_m": 1.0, "tz_s": 6.0, "drift": False, "seed": 3},
+    })
+    run = simulate(scenario, 7.0, seed=5)
+    scanned = {}
+
+    def count(_, out):
+        if out.scan_result is not None:
+            key = (out.scan_result.scanner, out.scan_result.status)
+            scanned[key] = scanned.get(key, 0) + 1
+
+    result = replay(InMemorySource(run.rig, list(run.iter_samples())), load_config().pipeline,
+                    on_output=count)
+    return run, result, scanned
+
+
+def test_unobservable_heave_is_flagged_and_its_sigma_grows_the_other_axes_stay_ok(no_heave_run):
+    run, result, scanned = no_heave_run
+    # The scene really gives the vertical scanner nothing to fit.
+    assert scanned.get(("vertical", "ok"), 0) == 0 and scanned[("horizontal", "ok")] > 100
+    poses = [p for p in result.poses if p.t - result.reference_t > 1.5]
+    assert len(poses) > 400
+    for p in poses:
+        assert p.status is PoseStatus.OK, p.t  # not LOST for all
+        assert p.unmeasured == {Z}
+        assert p.axis_status(Z) is PoseStatus.DEGRADED
+        assert all(p.axis_status(a) is PoseStatus.OK for a in (X, Y, ROLL, PITCH, YAW))
+    sz = np.array([np.sqrt(p.covariance[Z, Z]) for p in poses])
+    sxy = np.array([np.sqrt(max(p.covariance[X, X], p.covariance[Y, Y])) for p in poses])
+    assert np.all(np.diff(sz) >= 0) and sz[-1] > 2 * sz[0] and sz[-1] > 1.0  # honest, growing
+    assert sxy.max() < 0.01
+    # The measured axes are as accurate as usual; heave's error stays within its σ.
+    t, position, rpy = result.arrays()
+    report = error_report(t, position, rpy, run.truth.rereferenced(result.reference_t),
+                          warmup_s=1.5)
+    for axis in ("x", "y"):
+        assert report.axes[axis].p95 < 0.02, (axis, report.axes[axis])
+    assert report.axes["roll"].p95 < 0.1
+    truth_z = run.truth.rereferenced(result.reference_t)
+    z_err = np.abs(np.array([p.position[Z] for p in poses])
+                   - np.interp([p.t for p in poses], truth_z.t, truth_z.position[:, 2]))
+    assert np.all(z_err < 3 * sz)
