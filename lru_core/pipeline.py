@@ -13,6 +13,12 @@ live) feed it samples in time order and decide what to do with the result. Per s
   which would leave the start-up velocity error v·τ̄ ≈ 1–3 cm in the map); with the ESKF,
   one stamped after the last IMU sample waits for the IMU to reach it.
 
+* **Laser-only mode** (no IMU: ``pipeline.mode``, or automatically for a rig without one):
+  the horizontal scanners' scans drive a constant-velocity filter
+  (:class:`~lru_core.fusion.laser_only.LaserOnlyKf`) instead, one pose per scan, x, y and
+  yaw measured and z, roll, pitch flagged unmeasured (the thesis's single-LRF case);
+  vertical scanners are not used (nothing levels them).
+
 No I/O, no clocks: the same samples and config give the same poses, bit for bit.
 """
 
@@ -29,6 +35,7 @@ from .config import PipelineConfig
 from .config.preprocess import ScanBox
 from .fusion import MotionFilter, UpdateReport, make_filter
 from .fusion._kernels import warm_up_kernels
+from .fusion.laser_only import LaserOnlyKf
 from .scan_matching import LandmarkView, ScanMatcher, ScanMatchResult, ScanPrior
 from .types import ImuSample, LaserScan, Pose, PoseMeasurement, Rig, SensorSample
 
@@ -58,13 +65,28 @@ class PipelineOutput:
         return tuple(lm for r in self.latest_scans.values() for lm in r.landmarks)
 
 
-class LruPipeline:
-    """Laser scans and IMU samples in, poses out (see the module docstring)."""
+def uses_laser_only(config: PipelineConfig, rig: Rig, has_imu_data: bool = True) -> bool:
+    """Whether ``pipeline.mode`` means laser-only for this rig (``"auto"``: when the rig has
+    no IMU, or the data holds no IMU samples)."""
+    if config.mode == "auto":
+        return not rig.imus or not has_imu_data
+    return config.mode == "laser_only"
 
-    def __init__(self, config: PipelineConfig, rig: Rig) -> None:
+
+class LruPipeline:
+    """Laser scans and IMU samples in, poses out (see the module docstring).
+
+    ``laser_only`` overrides the mode ``pipeline.mode`` gives for ``rig``
+    (:func:`uses_laser_only`), e.g. for a recording whose rig lists an IMU it never recorded.
+    """
+
+    def __init__(self, config: PipelineConfig, rig: Rig, *, laser_only: bool | None = None) -> None:
         self.config = config
         self.rig = rig
-        self.filter: MotionFilter = make_filter(config.fusion, rig)
+        self.laser_only = uses_laser_only(config, rig) if laser_only is None else laser_only
+        self.filter: MotionFilter = (
+            LaserOnlyKf(config.fusion) if self.laser_only else make_filter(config.fusion, rig)
+        )
         self.imu_name = config.fusion.imu_name or (next(iter(rig.imus)) if rig.imus else None)
         self.matchers = {
             name: ScanMatcher(config, rig, name) for name in rig.scanners
@@ -98,10 +120,19 @@ class LruPipeline:
                 f"no scanner {scanner!r} in the rig (scanners: {', '.join(sorted(self.matchers))})"
             ) from None
 
+    @property
+    def mode(self) -> str:
+        """``"imu+laser"`` or ``"laser-only"``."""
+        return "laser-only" if self.laser_only else "imu+laser"
+
     def step(self, sample: SensorSample) -> PipelineOutput:
         if isinstance(sample, ImuSample):
+            if self.laser_only:
+                return PipelineOutput(pose=self._last_pose, emit=False)
             return self._step_imu(sample)
         if isinstance(sample, LaserScan):
+            if self.laser_only:
+                return self._step_scan_laser_only(sample)
             return self._step_scan(sample)
         raise TypeError(f"LruPipeline.step takes LaserScan or ImuSample, not {type(sample)}")
 
@@ -178,6 +209,32 @@ class LruPipeline:
         return PipelineOutput(
             pose=self._last_pose,
             emit=False,
+            scan_result=result,
+            update=updates[-1] if updates else None,
+            updates=updates,
+            latest_scans=self._latest_scans,
+        )
+
+    def _step_scan_laser_only(self, scan: LaserScan) -> PipelineOutput:
+        matcher = self.matchers.get(scan.scanner)
+        if matcher is None or matcher.projection != "xy":
+            return PipelineOutput(pose=self._last_pose, emit=False)
+        flt = self.filter
+        assert isinstance(flt, LaserOnlyKf)
+        if not flt.initialised:
+            flt.initialise(scan.t)
+        first_scan = self.reference_t is None
+        if first_scan:
+            flt.set_reference(scan.t)
+            self.reference_t = scan.t
+        flt.predict_to_time(scan.t)
+        result = matcher.process(scan, self._prior(scan.t, reference_from_prior=not first_scan))
+        updates = (flt.update(result.measurement),) if result.measurement is not None else ()
+        self._last_pose = flt.pose()
+        self._latest_scans = MappingProxyType({**self._latest_scans, scan.scanner: result})
+        return PipelineOutput(
+            pose=self._last_pose,
+            emit=True,
             scan_result=result,
             update=updates[-1] if updates else None,
             updates=updates,

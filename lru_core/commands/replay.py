@@ -18,6 +18,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
+_MODES = {
+    "imu+laser": "mode: IMU + laser (every axis fused)",
+    "laser-only": (
+        "mode: laser-only (no IMU in this recording): x, y and yaw from the horizontal "
+        "scanner, z, roll and pitch not measured (flagged in the CSV's 'unmeasured' column)"
+    ),
+}
+
+
 def run(args: argparse.Namespace) -> int:
     from ..config import ConfigError, load_config
     from ..recording import RecordingError, replace_poses
@@ -34,14 +43,23 @@ def run(args: argparse.Namespace) -> int:
     except (ConfigError, RecordingError, OSError) as err:
         print(f"lru replay: {err}", file=sys.stderr)
         return 2
+    print(_MODES[result.mode])
+    if result.points_kept == 0 and result.points_dropped > 0:
+        print(
+            f"lru replay: warning: the bounding boxes dropped every point "
+            f"({result.points_dropped}); set [[pipeline.preprocess.boxes]] for this scene",
+            file=sys.stderr,
+        )
     if not result.poses:
         counts = source.counts()
-        why = (
-            "it has no IMU samples; the pipeline runs at the IMU rate and levels on gravity, "
-            "so it needs the IMU"
-            if counts.get("imu_samples", 0) == 0
-            else "the filter never initialised"
-        )
+        if result.points_kept == 0 and result.points_dropped > 0:
+            why = "the bounding boxes dropped every point"
+        elif result.mode == "laser-only" and counts.get("laser_scans", 0) == 0:
+            why = "it has no laser scans"
+        elif result.mode == "laser-only":
+            why = "no horizontal scanner's scan gave a pose"
+        else:
+            why = "the filter never initialised"
         print(f"lru replay: no poses from {args.recording}: {why}", file=sys.stderr)
         return 1
     lu = sorted(result.laser_update_s)

@@ -16,15 +16,17 @@ class AxesConfig(StrictModel):
     count towards the pose's status."""
 
     measured_sigma_m: float = Field(
-        0.05, gt=0.0,
+        0.1, gt=0.0,
         description="Largest σ of x, y or z from one accepted laser measurement for that axis "
-        "to count as measured, m (the same bound as icp.max_direction_sigma_m).",
+        "to count as measured, m. The fit has already dropped the directions weaker than "
+        "icp.max_direction_sigma_m (0.05 m); this bound, twice that, only decides which axes "
+        "the kept rows pin down on their own.",
     )
     measured_sigma_deg: float = Field(
-        0.3, gt=0.0,
+        1.0, gt=0.0,
         description="Largest σ of roll, pitch or yaw from one accepted laser measurement for "
-        "that axis to count as measured, deg (icp.max_direction_sigma_m over "
-        "icp.observability_length_m ≈ 0.29°).",
+        "that axis to count as measured, deg (a scan of walls 1.5 m away gives ~0.35°; "
+        "the default scenes 0.01–0.05°).",
     )
     unmeasured_after_s: float = Field(
         1.0, gt=0.0,

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Literal
+
 from pydantic import Field, field_validator
 
 from ._base import StrictModel
@@ -44,3 +46,10 @@ class PipelineConfig(StrictModel):
     icp: IcpConfig = IcpConfig()
     fusion: FusionConfig = FusionConfig()
     output: OutputConfig = OutputConfig()
+    mode: Literal["auto", "imu", "laser_only"] = Field(
+        "auto",
+        description="'imu': IMU and laser fused (the default filter); 'laser_only': the "
+        "horizontal scanner alone, x, y and yaw, the other axes unmeasured (the thesis's "
+        "single-LRF case, fusion.laser_only); 'auto': laser-only when the rig or the "
+        "recording has no IMU.",
+    )

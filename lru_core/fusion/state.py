@@ -38,6 +38,8 @@ map has been built appends ``SLOT_SIZE = 12`` components after the 15 above, slo
   map is built).
 
 State of the thesis baseline (:class:`WienerIdx`, eq. 4.28): ``[x, ẋ, y, ẏ, z, ż, θ_roll]``.
+
+State of the laser-only filter (:class:`LaserOnlyIdx`): ``[x, ẋ, y, ẏ, ψ, ψ̇, z, φ, θ]``.
 """
 
 from __future__ import annotations
@@ -120,6 +122,32 @@ WIENER_STATE_SIZE = 7
 
 WIENER_POSITIONS = (WienerIdx.X, WienerIdx.Y, WienerIdx.Z)
 WIENER_VELOCITIES = (WienerIdx.VX, WienerIdx.VY, WienerIdx.VZ)
+
+
+class LaserOnlyIdx(enum.IntEnum):
+    """Index of each component of the laser-only filter's state
+    (:mod:`lru_core.fusion.laser_only`): constant-velocity x, y, yaw, and the unmeasured
+    z, roll, pitch as random walks."""
+
+    X = 0
+    VX = 1
+    Y = 2
+    VY = 3
+    YAW = 4
+    YAW_RATE = 5
+    Z = 6
+    ROLL = 7
+    PITCH = 8
+
+
+LASER_ONLY_STATE_SIZE = 9
+"""Dimension of the laser-only filter's state."""
+
+LASER_ONLY_POSE = (
+    LaserOnlyIdx.X, LaserOnlyIdx.Y, LaserOnlyIdx.Z,
+    LaserOnlyIdx.ROLL, LaserOnlyIdx.PITCH, LaserOnlyIdx.YAW,
+)
+"""The state component of each :class:`~lru_core.types.PoseAxis`, in pose order."""
 
 
 @dataclass

@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..config import PipelineConfig
-from ..pipeline import LruPipeline, PipelineOutput, warm_up_pipeline
+from ..pipeline import LruPipeline, PipelineOutput, uses_laser_only, warm_up_pipeline
 from ..sources import SampleSource
 from ..types import AXIS_NAMES, LaserScan, Pose, SensorSample
 
@@ -46,6 +46,12 @@ class ReplayResult:
     data_duration_s: float = 0.0
     reference_t: float | None = None
     """The reference instant the pipeline chose (its first usable scan), s."""
+    mode: str = "imu+laser"
+    """The pipeline's mode: ``"imu+laser"`` or ``"laser-only"`` (:attr:`LruPipeline.mode`)."""
+    points_kept: int = 0
+    """Scan points the boxes kept, over the whole replay."""
+    points_dropped: int = 0
+    """Scan points (echoes within the range limits) the boxes dropped."""
 
     @property
     def real_time_factor(self) -> float:
@@ -68,11 +74,18 @@ def replay(
     on_output: Callable[[SensorSample, PipelineOutput], None] | None = None,
 ) -> ReplayResult:
     """Feed every sample of ``source`` through a fresh pipeline and collect its poses;
-    ``on_output(sample, output)`` sees each step's output (outside the timed step)."""
+    ``on_output(sample, output)`` sees each step's output (outside the timed step).
+
+    The mode follows ``config.mode`` (:func:`~lru_core.pipeline.uses_laser_only`); with
+    "auto", a recording without IMU samples replays laser-only even if its rig lists an IMU.
+    """
     warm_started = time.perf_counter()
+    counts = getattr(source, "counts", None)
+    has_imu_data = counts().get("imu_samples", 0) > 0 if callable(counts) else True
+    laser_only = uses_laser_only(config, source.rig, has_imu_data)
     warm_up_pipeline(config, source.rig)
-    pipeline = LruPipeline(config, source.rig)
-    result = ReplayResult()
+    pipeline = LruPipeline(config, source.rig, laser_only=laser_only)
+    result = ReplayResult(mode=pipeline.mode)
     result.warm_up_s = time.perf_counter() - warm_started
     first_t = last_t = None
     start = time.perf_counter()
@@ -92,6 +105,9 @@ def replay(
             result.imu_step_s.append(dt)
         if output.pose is not None and output.emit:
             result.poses.append(output.pose)
+        if output.scan_result is not None:
+            result.points_kept += output.scan_result.points_kept
+            result.points_dropped += output.scan_result.points_dropped
         if on_output is not None:
             on_output(sample, output)
     result.wall_time_s = time.perf_counter() - start
