@@ -199,6 +199,37 @@ def _preprocess_kernel(  # noqa: PLR0913
     return pts[:k], lev[:k], idx[:k], n_echo
 
 
+_EVERY_ECHO = BoxSet(
+    (), np.array([[-np.inf, np.inf, -np.inf, np.inf]]), np.array([True]), np.array([False])
+)
+"""Keeps every echo within the range limits (for display: what the boxes dropped too)."""
+
+
+def classify_scan_points(
+    scan: LaserScan,
+    mount: Mount,
+    cfg: PreprocessConfig,
+    projection: Projection,
+    boxes: BoxSet | Sequence[ScanBox],
+    attitude_rpy: ArrayLike | None = None,
+    position: ArrayLike | None = None,
+    velocity: ArrayLike | None = None,
+    angular_rate: ArrayLike | None = None,
+) -> tuple[PreprocessedScan, NDArray[np.bool_]]:
+    """Every echo within the range limits, levelled and de-skewed like
+    :func:`preprocess_scan`'s, and (N,) whether ``boxes`` keep each one (the console's
+    kept / dropped points). The dynamic box is not applied."""
+    pre = preprocess_scan(
+        scan, mount, cfg.model_copy(update={"dynamic_box": False}), projection, attitude_rpy,
+        position, velocity, angular_rate, boxes=_EVERY_ECHO,
+    )
+    box_set = boxes if isinstance(boxes, BoxSet) else _box_set(tuple(boxes))
+    a, b = PLANE_AXES[projection]
+    heading = pre.rpy[2] if projection == "xy" else 0.0
+    keep = points_in_boxes(pre.points, box_set, heading, (pre.position[a], pre.position[b]))
+    return pre, keep
+
+
 def _vec3(v: ArrayLike | None) -> NDArray[np.float64]:
     if v is None:
         return np.zeros(3)

@@ -19,7 +19,7 @@ from lru_core.config.preprocess import (
     validate_boxes,
 )
 from lru_core.pipeline import LruPipeline
-from lru_core.preprocess import BoxSet, points_in_boxes, preprocess_scan
+from lru_core.preprocess import BoxSet, classify_scan_points, points_in_boxes, preprocess_scan
 from lru_core.scan_matching import ScanMatcher, ScanPrior
 from lru_core.types import LaserScan, default_rig
 
@@ -205,3 +205,16 @@ def test_boxes_export_as_toml_that_loads_back():
     assert "[[pipeline.preprocess.scanners.horizontal.boxes]]" in text
     loaded = config_from_toml(text).pipeline.preprocess
     assert {name: loaded.boxes_for(name) for name in boxes} == boxes
+
+
+def test_classify_scan_points_marks_what_the_boxes_keep_among_every_echo():
+    boxes = [_box(frame="target", x_min_m=7.0, x_max_m=10.0, second_min_m=-4.0, second_max_m=4.0),
+             _box(kind="exclude", x_min_m=8.5, x_max_m=9.5, second_min_m=-6.0, second_max_m=0.0)]
+    scan = render_scan(pillar_field_scene(), H, static_pose([0.3, -0.2, 0.0], [0, 0, 0.05]))
+    args = ([0.0, 0.0, 0.05], [0.3, -0.2, 0.0])
+    everything, keep = classify_scan_points(scan, H, PreprocessConfig(), "xy", boxes, *args)
+    kept = preprocess_scan(scan, H, PreprocessConfig(), "xy", *args, boxes=boxes)
+    assert everything.count == everything.n_echo == kept.n_echo
+    np.testing.assert_array_equal(everything.beam_index[keep], kept.beam_index)
+    np.testing.assert_allclose(everything.points[keep], kept.points)
+    assert 0 < keep.sum() < keep.size
