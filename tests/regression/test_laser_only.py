@@ -92,3 +92,30 @@ def test_default_boxes_on_the_room_capture_say_why_nothing_is_measured(
     assert "mode: laser-only" in captured.out
     assert "bounding boxes dropped every point" in captured.err
     assert all(r["status"] != "OK" for r in _rows(out))
+
+
+def test_simulated_sea_without_the_imu_keeps_x_y_yaw_within_a_few_cm():
+    """The same scans with the IMU removed: the horizontal scanner alone, unlevelled under
+    the sea's roll and pitch, still gives x, y and yaw to a few cm / tenths of a degree."""
+    from lru_core.config import load_config
+    from lru_core.evaluation.metrics import error_report
+    from lru_core.runner.replay import replay
+    from lru_core.sim import simulate
+    from lru_core.sources import InMemorySource
+    from lru_core.types import LaserScan, PoseAxis, PoseStatus, Rig
+
+    run = simulate("jonswap", 8.0, seed=3)
+    scans = [s for s in run.iter_samples() if isinstance(s, LaserScan)]
+    source = InMemorySource(Rig(scanners=run.rig.scanners, imus={}), scans)
+    result = replay(source, load_config().pipeline)
+    assert result.mode == "laser-only"
+    horizontal = sum(s.scanner == "horizontal" for s in scans)
+    assert len(result.poses) == horizontal  # one pose per horizontal scan
+    settled = [p for p in result.poses if p.status is PoseStatus.OK]
+    assert len(settled) > 0.8 * len(result.poses)
+    assert all(p.unmeasured == {PoseAxis.Z, PoseAxis.ROLL, PoseAxis.PITCH} for p in settled)
+    t, position, rpy = result.arrays()
+    report = error_report(t, position, rpy, run.truth.rereferenced(result.reference_t),
+                          warmup_s=1.0)
+    assert report.axes["x"].p95 < 0.01 and report.axes["y"].p95 < 0.04, report.axes
+    assert report.axes["yaw"].p95 < 0.3, report.axes["yaw"]  # degrees
