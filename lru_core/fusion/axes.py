@@ -53,9 +53,13 @@ class AxisTracker:
         cfg: AxesConfig,
         gravity_axes: Iterable[PoseAxis] = GRAVITY_AXES,
         lost_sigma_m: float = math.inf,
+        unobservable_axes: Iterable[PoseAxis] = (),
     ) -> None:
         self.cfg = cfg
         self.lost_sigma_m = lost_sigma_m
+        self.unobservable_axes = frozenset(int(a) for a in unobservable_axes)
+        """Axes this filter has no way to measure (laser-only: z, roll, pitch): unmeasured
+        from the start, without the grace period after the reference."""
         self.gravity_axes = frozenset(int(a) for a in gravity_axes)
         """Axes an IMU measures for as long as the filter runs (roll and pitch on gravity)."""
         self._max_sigma_rad = math.radians(cfg.measured_sigma_deg)
@@ -80,4 +84,7 @@ class AxisTracker:
         stale = t - self._last > self.cfg.unmeasured_after_s
         if position_sigmas is not None:
             stale[: len(TRANSLATION_AXES)] |= np.asarray(position_sigmas) > self.lost_sigma_m
-        return frozenset(a for a in range(6) if stale[a] and a not in self.gravity_axes)
+        return frozenset(
+            a for a in range(6)
+            if (stale[a] or a in self.unobservable_axes) and a not in self.gravity_axes
+        )

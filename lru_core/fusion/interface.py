@@ -257,6 +257,7 @@ class StatusTracker:
         cfg: FusionConfig,
         ok_position_sigma_m: float | None = None,
         gravity_axes: Iterable[PoseAxis] = GRAVITY_AXES,
+        unobservable_axes: Iterable[PoseAxis] = (),
     ) -> None:
         self.cfg = cfg
         self.ok_position_sigma_m = (
@@ -266,7 +267,9 @@ class StatusTracker:
         self.last_accept_t: float | None = None
         self.accepted_since_reference = 0
         self.reached_ok = False
-        self.axes = AxisTracker(cfg.axes, gravity_axes, cfg.lost_position_sigma_m)
+        self.axes = AxisTracker(
+            cfg.axes, gravity_axes, cfg.lost_position_sigma_m, unobservable_axes
+        )
 
     def reset_reference(self, t: float) -> None:
         self.reference_t = t

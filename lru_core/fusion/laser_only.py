@@ -29,7 +29,7 @@ from numpy.typing import NDArray
 
 from ..config.fusion import FusionConfig
 from ..frames import wrap_angle
-from ..types import ImuSample, Pose, PoseMeasurement, PoseStatus
+from ..types import ImuSample, Pose, PoseAxis, PoseMeasurement, PoseStatus
 from .interface import FilterBookkeeping, FilterStats, LaserGate, StatusTracker, UpdateReport, deg
 from .state import LASER_ONLY_POSE, LASER_ONLY_STATE_SIZE, LaserOnlyIdx
 
@@ -47,7 +47,10 @@ class LaserOnlyKf(FilterBookkeeping):
         self.cfg = cfg or FusionConfig()
         c = self.cfg.laser_only
         self._gate = LaserGate(self.cfg.gate)
-        self._tracker = StatusTracker(self.cfg, gravity_axes=())
+        self._tracker = StatusTracker(
+            self.cfg, gravity_axes=(),
+            unobservable_axes=(PoseAxis.Z, PoseAxis.ROLL, PoseAxis.PITCH),
+        )
         self._stats = FilterStats()
         self._q_translation = c.acceleration_sigma_m_s2**2
         self._q_yaw = deg(c.angular_acceleration_sigma_deg_s2) ** 2

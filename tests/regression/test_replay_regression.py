@@ -126,7 +126,11 @@ def test_every_output_carries_the_latest_landmarks_in_the_body_frame(recording):
     assert all(6.0 < lm.points_body[0, 0] < 14.0 for lm in landmarks)
 
 
-def test_replay_of_a_capture_without_imu_says_why_there_are_no_poses(tmp_path, capsys):
+def test_replay_of_a_recording_without_imu_samples_runs_laser_only_and_says_so(
+    tmp_path, capsys
+):
+    """Its rig lists an IMU that recorded nothing: replayed laser-only, one pose per
+    horizontal scan, z/roll/pitch flagged unmeasured (was: no poses, "needs the IMU")."""
     from lru_core.types import LaserScan, default_rig
     from lru_core.recording import RecordingWriter
 
@@ -136,8 +140,13 @@ def test_replay_of_a_capture_without_imu_says_why_there_are_no_poses(tmp_path, c
             w.write_scan(LaserScan(t=0.04 * k, scanner="horizontal", start_angle_rad=-1.658,
                                    step_rad=np.deg2rad(1 / 6), scan_rate_hz=25.0,
                                    ranges=np.full(1141, 9.0, dtype=np.float32)))
-    assert main(["replay", str(path), "--out", str(tmp_path / "p.csv")]) == 1
-    assert "no IMU samples" in capsys.readouterr().err
+    out = tmp_path / "p.csv"
+    assert main(["replay", str(path), "--out", str(out)]) == 0
+    assert "mode: laser-only" in capsys.readouterr().out
+    with open(out, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 5
+    assert all(set(r["unmeasured"].split()) >= {"z", "roll", "pitch"} for r in rows)
 
 
 def test_bench_times_every_matched_scan_and_runs_the_peer_icp(recording):
