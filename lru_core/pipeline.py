@@ -33,9 +33,7 @@ import numpy as np
 
 from .config import PipelineConfig
 from .config.preprocess import ScanBox
-from .fusion import MotionFilter, UpdateReport, make_filter
-from .fusion._kernels import warm_up_kernels
-from .fusion.laser_only import LaserOnlyKf
+from .fusion import LaserOnlyKf, MotionFilter, UpdateReport, make_filter, warm_up_kernels
 from .scan_matching import LandmarkView, ScanMatcher, ScanMatchResult, ScanPrior
 from .types import ImuSample, LaserScan, Pose, PoseMeasurement, Rig, SensorSample
 

@@ -4,17 +4,23 @@ For the orchestrator: build a filter with :func:`make_filter` (``fusion.filter``
 default ESKF or the thesis baseline) and drive it through the :class:`MotionFilter`
 protocol (see :mod:`.interface`). :mod:`.kalman` holds the procedural Kalman steps and
 :mod:`.state` names the state layouts; :mod:`.synthetic` is a small generator for tests.
+Other packages use two helpers by their public names here: :func:`exp_so3` (rotation
+vector → matrix) and :func:`warm_up_kernels` (compile the filter's kernels before a runner
+needs them).
 """
 
 from __future__ import annotations
 
 from ..config.fusion import FusionConfig
 from ..types import Mount, Rig
+from ._kernels import warm_up_kernels as warm_up_kernels
+from ._so3 import exp_so3 as exp_so3
 from .eskf import Eskf as Eskf
 from .interface import FilterStats as FilterStats
 from .interface import MotionFilter as MotionFilter
 from .interface import UpdateReport as UpdateReport
 from .kalman import UpdateResult as UpdateResult
+from .laser_only import LaserOnlyKf as LaserOnlyKf
 from .wiener_kf import ThesisWienerKf as ThesisWienerKf
 
 
@@ -40,9 +46,12 @@ def make_filter(cfg: FusionConfig | None = None, rig: Rig | None = None) -> Moti
 __all__ = [
     "Eskf",
     "FilterStats",
+    "LaserOnlyKf",
     "MotionFilter",
     "ThesisWienerKf",
     "UpdateReport",
     "UpdateResult",
+    "exp_so3",
     "make_filter",
+    "warm_up_kernels",
 ]

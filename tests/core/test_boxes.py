@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scan_scenes import Scene, Wall, pillar_field_scene, render_scan, static_pose
+from tests.helpers.scan_scenes import Scene, Wall, pillar_field_scene, render_scan, static_pose
 
 import lru_core.scan_matching as scan_matching
 from lru_core.config import ConfigError, PipelineConfig, config_from_toml, load_config

@@ -11,9 +11,13 @@ import numpy as np
 import pytest
 
 from lru_core.cli import main
-from lru_core.config import PipelineConfig
+from lru_core.config import PipelineConfig, load_config
+from lru_core.evaluation.metrics import error_report
 from lru_core.pipeline import LruPipeline
-from lru_core.types import default_rig
+from lru_core.runner.replay import replay
+from lru_core.sim import simulate
+from lru_core.sources import InMemorySource
+from lru_core.types import LaserScan, PoseAxis, PoseStatus, Rig, default_rig
 
 DATA = Path(__file__).resolve().parents[3] / "shared" / "data" / "sick"
 LMS511 = DATA / "20210301_lms511.pcapng.json"
@@ -34,7 +38,7 @@ observability_length_m = 1.5
 
 def test_mode_follows_the_rig_and_the_setting():
     rig = default_rig()
-    no_imu = type(rig)(scanners=rig.scanners, imus={})
+    no_imu = Rig(scanners=rig.scanners, imus={})
     assert LruPipeline(PipelineConfig(), rig).mode == "imu+laser"
     assert LruPipeline(PipelineConfig(), no_imu).mode == "laser-only"
     forced = PipelineConfig(mode="laser_only")
@@ -97,13 +101,6 @@ def test_default_boxes_on_the_room_capture_say_why_nothing_is_measured(
 def test_simulated_sea_without_the_imu_keeps_x_y_yaw_within_a_few_cm():
     """The same scans with the IMU removed: the horizontal scanner alone, unlevelled under
     the sea's roll and pitch, still gives x, y and yaw to a few cm / tenths of a degree."""
-    from lru_core.config import load_config
-    from lru_core.evaluation.metrics import error_report
-    from lru_core.runner.replay import replay
-    from lru_core.sim import simulate
-    from lru_core.sources import InMemorySource
-    from lru_core.types import LaserScan, PoseAxis, PoseStatus, Rig
-
     run = simulate("jonswap", 8.0, seed=3)
     scans = [s for s in run.iter_samples() if isinstance(s, LaserScan)]
     source = InMemorySource(Rig(scanners=run.rig.scanners, imus={}), scans)
