@@ -25,9 +25,10 @@ from __future__ import annotations
 
 import time
 import zlib
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from functools import cached_property
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -35,6 +36,7 @@ from scipy.spatial import cKDTree
 
 from .association import Association, LandmarkMap, transform_geometry
 from .config.pipeline import PipelineConfig
+from .config.preprocess import ScanBox, validate_boxes
 from .frames import matrix_to_rpy, rpy_to_matrix, wrap_angle
 from .fusion import exp_so3
 from .icp import IcpResult, align, align_to_landmarks, sym_eig3
@@ -44,7 +46,7 @@ from .landmarks.geometry import (
 )
 from .landmarks.ransac import detect_landmarks
 from .landmarks.types import ArcLandmark, LandmarkKind, LandmarkSet
-from .preprocess import PreprocessedScan, preprocess_scan
+from .preprocess import BoxSet, PreprocessedScan, preprocess_scan
 from .projection import (
     PLANE_AXES,
     Projection,
@@ -167,6 +169,10 @@ class ScanMatchResult:
     """(d, 6) unit pose-space directions (x, y, z, roll, pitch, yaw; angle scaled by
     ``observability_length_m``) the scene did not constrain; (0, 6) if none."""
     timings: StageTimings
+    points_kept: int = 0
+    """Echoes within the range limits that the boxes kept (they entered detection)."""
+    points_dropped: int = 0
+    """Echoes within the range limits that the boxes dropped."""
     map_t: float | None = None
     """For the reference scan: the mean beam time of the landmark points the map was built
     from, s (the instant the map describes; see :meth:`ScanMatcher.process`)."""
@@ -266,6 +272,7 @@ class ScanMatcher:
             self.mount, cfg.preprocess.projection_for(scanner)
         )
         self._rotation_mount = self.mount.rotation
+        self._box_set = BoxSet.of(cfg.preprocess.boxes_for(scanner))
         self.rng = np.random.default_rng([cfg.landmarks.seed, zlib.crc32(scanner.encode())])
         self._thesis = cfg.icp.matching == "thesis"
         self._systematic_sigma = np.array(
@@ -277,6 +284,18 @@ class ScanMatcher:
     @property
     def has_reference(self) -> bool:
         return self.reference_t is not None
+
+    @property
+    def boxes(self) -> tuple[ScanBox, ...]:
+        """The include and exclude boxes the next scan is cut with."""
+        return self._box_set.boxes
+
+    def set_boxes(self, boxes: Sequence[ScanBox | Mapping[str, Any]]) -> None:
+        """Replace this scanner's boxes (validated; :class:`ConfigError` names the key).
+
+        One reference assignment: a scan already in :meth:`process` keeps the set it read at
+        its start, the next scan uses the new one, whichever thread calls this."""
+        self._box_set = BoxSet.of(validate_boxes(boxes, key=f"boxes.{self.scanner}"))
 
     def reset(self) -> None:
         """Forget the reference and the map."""
@@ -305,8 +324,9 @@ class ScanMatcher:
         if scan.scanner != self.scanner:
             raise ValueError(f"scan from {scan.scanner!r} given to the {self.scanner!r} matcher")
         is_reference = not self.has_reference
+        box_set = self._box_set  # read once: a concurrent set_boxes waits for the next scan
         position, rpy = self._scan_pose(prior, is_reference)
-        pre = self._preprocess(scan, prior, position, rpy, is_reference)
+        pre = self._preprocess(scan, prior, position, rpy, is_reference, box_set)
         timer.lap("preprocess")
         viewpoint = scanner_origin_in_plane(self.mount, rpy, self.projection)
         dets = detect_landmarks(
@@ -375,6 +395,7 @@ class ScanMatcher:
         position: NDArray[np.float64],
         rpy: NDArray[np.float64],
         is_reference: bool,
+        box_set: BoxSet,
     ) -> PreprocessedScan:
         pcfg = self.cfg.preprocess
         dyn = (
@@ -385,7 +406,7 @@ class ScanMatcher:
         return preprocess_scan(
             scan, self.mount, pcfg, self.projection, rpy, position,
             prior.velocity, prior.angular_rate,
-            dynamic_box=dyn, rotation_mount=self._rotation_mount,
+            dynamic_box=dyn, rotation_mount=self._rotation_mount, boxes=box_set,
         )
 
     def _set_reference(self, pre: PreprocessedScan, dets: LandmarkSet, seed_t, t: float) -> None:
@@ -445,6 +466,8 @@ class ScanMatcher:
             n_inliers=fit.n_inliers if fit is not None else 0,
             landmarks_used=fit.landmarks_used if fit is not None else 0,
             dropped_directions=dropped,
+            points_kept=pre.count,
+            points_dropped=pre.n_dropped,
             timings=timer.timings(),
             map_t=map_t if is_reference else None,
             map_prior_pose=map_prior_pose if is_reference else None,

@@ -20,6 +20,7 @@ from .interface import FilterStats as FilterStats
 from .interface import MotionFilter as MotionFilter
 from .interface import UpdateReport as UpdateReport
 from .kalman import UpdateResult as UpdateResult
+from .laser_only import LaserOnlyKf as LaserOnlyKf
 from .wiener_kf import ThesisWienerKf as ThesisWienerKf
 
 
@@ -45,6 +46,7 @@ def make_filter(cfg: FusionConfig | None = None, rig: Rig | None = None) -> Moti
 __all__ = [
     "Eskf",
     "FilterStats",
+    "LaserOnlyKf",
     "MotionFilter",
     "ThesisWienerKf",
     "UpdateReport",

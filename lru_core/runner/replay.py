@@ -16,16 +16,17 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..config import PipelineConfig
-from ..pipeline import LruPipeline, PipelineOutput, warm_up_pipeline
+from ..pipeline import LruPipeline, PipelineOutput, uses_laser_only, warm_up_pipeline
 from ..sources import SampleSource
-from ..types import LaserScan, Pose, SensorSample
+from ..types import AXIS_NAMES, LaserScan, Pose, SensorSample
 
 CSV_COLUMNS = [
     "t", "x", "y", "z", "roll", "pitch", "yaw",
     "vx", "vy", "vz", "sigma_x", "sigma_y", "sigma_z",
-    "sigma_roll", "sigma_pitch", "sigma_yaw", "status",
+    "sigma_roll", "sigma_pitch", "sigma_yaw", "status", "unmeasured",
 ]
-"""Columns of the pose CSV: s, m, deg, m/s, m, deg, status name."""
+"""Columns of the pose CSV: s, m, deg, m/s, m, deg, status name, and the axes not measured
+(names separated by spaces, e.g. ``z roll pitch``; empty when all are)."""
 
 
 @dataclass
@@ -45,6 +46,12 @@ class ReplayResult:
     data_duration_s: float = 0.0
     reference_t: float | None = None
     """The reference instant the pipeline chose (its first usable scan), s."""
+    mode: str = "imu+laser"
+    """The pipeline's mode: ``"imu+laser"`` or ``"laser-only"`` (:attr:`LruPipeline.mode`)."""
+    points_kept: int = 0
+    """Scan points the boxes kept, over the whole replay."""
+    points_dropped: int = 0
+    """Scan points (echoes within the range limits) the boxes dropped."""
 
     @property
     def real_time_factor(self) -> float:
@@ -67,11 +74,18 @@ def replay(
     on_output: Callable[[SensorSample, PipelineOutput], None] | None = None,
 ) -> ReplayResult:
     """Feed every sample of ``source`` through a fresh pipeline and collect its poses;
-    ``on_output(sample, output)`` sees each step's output (outside the timed step)."""
+    ``on_output(sample, output)`` sees each step's output (outside the timed step).
+
+    The mode follows ``config.mode`` (:func:`~lru_core.pipeline.uses_laser_only`); with
+    "auto", a recording without IMU samples replays laser-only even if its rig lists an IMU.
+    """
     warm_started = time.perf_counter()
+    counts = getattr(source, "counts", None)
+    has_imu_data = counts().get("imu_samples", 0) > 0 if callable(counts) else True
+    laser_only = uses_laser_only(config, source.rig, has_imu_data)
     warm_up_pipeline(config, source.rig)
-    pipeline = LruPipeline(config, source.rig)
-    result = ReplayResult()
+    pipeline = LruPipeline(config, source.rig, laser_only=laser_only)
+    result = ReplayResult(mode=pipeline.mode)
     result.warm_up_s = time.perf_counter() - warm_started
     first_t = last_t = None
     start = time.perf_counter()
@@ -91,6 +105,9 @@ def replay(
             result.imu_step_s.append(dt)
         if output.pose is not None and output.emit:
             result.poses.append(output.pose)
+        if output.scan_result is not None:
+            result.points_kept += output.scan_result.points_kept
+            result.points_dropped += output.scan_result.points_dropped
         if on_output is not None:
             on_output(sample, output)
     result.wall_time_s = time.perf_counter() - start
@@ -110,7 +127,8 @@ def pose_csv_row(pose: Pose) -> list[str]:
         *np.rad2deg(sigma[3:]),
     ]
     # repr-exact floats keep replays byte-comparable.
-    return [repr(float(v)) for v in values] + [pose.status.value]
+    unmeasured = " ".join(AXIS_NAMES[a] for a in sorted(pose.unmeasured))
+    return [repr(float(v)) for v in values] + [pose.status.value, unmeasured]
 
 
 def write_pose_csv(poses: list[Pose], path: str | Path) -> None:
