@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import datetime as _dt
+import json
 import sqlite3
 import threading
 from pathlib import Path
@@ -12,7 +13,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..types import ImuSample, LaserScan, Pose, Rig
-from .format import FORMAT_NAME, FORMAT_VERSION, SCHEMA_SQL, RecordingError
+from .format import EVENTS_SQL, FORMAT_NAME, FORMAT_VERSION, SCHEMA_SQL, RecordingError
 
 
 class RecordingWriter:
@@ -43,6 +44,7 @@ class RecordingWriter:
         except sqlite3.Error as err:
             raise RecordingError(f"cannot create recording {self.path}: {err}") from None
         self._lock = threading.Lock()
+        self._events_table = False
         self._pending = False
         self._closed = False
         self._db.execute("BEGIN")
@@ -127,6 +129,43 @@ class RecordingWriter:
                 np.asarray(pose.covariance, dtype="<f8").tobytes(),
             ),
         )
+
+    def add_event(
+        self,
+        t: float,
+        kind: str,
+        message: str,
+        *,
+        actor: str | None = None,
+        data: object = None,
+        utc: str | None = None,
+    ) -> None:
+        """One row of the optional ``events`` table (operator actions, gate changes, notes).
+
+        ``t`` is on the recording's clock (s); ``utc`` defaults to now (ISO-8601); ``data``
+        is JSON text, anything :func:`json.dumps` takes, or None. The table is created on first use, so a file without events
+        is byte-for-byte what it was; either way it stays format v1.
+        """
+        if not kind or not isinstance(message, str):
+            raise RecordingError("an event needs a kind and a message")
+        if data is not None and not isinstance(data, str):
+            try:
+                data = json.dumps(data, separators=(",", ":"), allow_nan=False)
+            except (TypeError, ValueError) as err:
+                raise RecordingError(f"event data is not JSON: {err}") from None
+        if utc is None:
+            utc = _dt.datetime.now(_dt.UTC).isoformat(timespec="milliseconds")
+        with self._lock:
+            if self._closed:
+                raise RecordingError(f"recording {self.path} is closed")
+            if not self._events_table:
+                self._db.execute(EVENTS_SQL)
+                self._events_table = True
+            self._db.execute(
+                "INSERT INTO events (t, utc, kind, actor, message, data) VALUES (?, ?, ?, ?, ?, ?)",
+                (float(t), utc, kind, actor, message, data),
+            )
+            self._pending = True
 
     # -- lifecycle -----------------------------------------------------------------------
     def commit(self) -> None:

@@ -182,3 +182,24 @@ def test_foreign_sqlite_is_not_taken_for_a_recording(tmp_path):
     db.close()
     with pytest.raises(RecordingError, match="not an LRU recording"):
         RecordingReader(path)
+
+
+def test_events_table_appears_with_the_first_event_and_the_file_stays_v1(tmp_path):
+    plain, with_events = tmp_path / "plain.sqlite", tmp_path / "events.sqlite"
+    with RecordingWriter(plain, default_rig()) as w:
+        w.write_imu(_imu(0.0))
+    with RecordingWriter(with_events, default_rig()) as w:
+        w.write_imu(_imu(0.0))
+        w.add_event(0.5, "gate", "output enabled", actor="control", data={"enabled": True})
+        w.add_event(0.7, "note", "crane moving", utc="2026-01-01T00:00:00+00:00")
+        with pytest.raises(RecordingError):
+            w.add_event(0.8, "note", "bad", data={"x": float("nan")})
+    for path, tables in ((plain, set()), (with_events, {"events"})):
+        with RecordingReader(path) as reader:
+            assert reader.meta["version"] == "1"
+            assert {"events"} & reader.tables == tables
+    db = sqlite3.connect(with_events)
+    rows = db.execute("SELECT t, utc, kind, actor, message, data FROM events ORDER BY t").fetchall()
+    db.close()
+    assert rows[0][2:] == ("gate", "control", "output enabled", '{"enabled":true}')
+    assert rows[1] == (0.7, "2026-01-01T00:00:00+00:00", "note", None, "crane moving", None)
