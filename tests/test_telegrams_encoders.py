@@ -223,3 +223,14 @@ def test_non_finite_pose_is_refused_by_fixed_formats_and_counted_by_the_sender()
         assert sender.stats.encode_errors == 1
     finally:
         listener.close()
+
+
+def test_telegrams_marked_not_valid_while_the_output_gate_is_off():
+    for status, letter in (("OK", "F"), ("INITIALISING", "f"), ("DEGRADED", "U"), ("LOST", "u")):
+        pose = _pose(status=PoseStatus(status))
+        assert parse_tss1(encode_tss1(pose))["status"] == letter
+        assert parse_tss1(encode_tss1(pose, valid=False))["status"] == letter.lower()
+    pose = _pose()
+    assert json.loads(encode_json_state(pose, 1))["output_enabled"] is True
+    assert json.loads(encode_json_state(pose, 1, output_enabled=False))["output_enabled"] is False
+    assert decode_json_state(encode_json_state(pose, 3, output_enabled=False))[0] == 3

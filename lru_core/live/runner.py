@@ -17,16 +17,25 @@ arrival order, each as soon as it arrives:
 The status in telegrams and the display is the pose status, downgraded from OK to DEGRADED
 while any configured sensor is down (disconnected, or silent for ``live.sensor_stale_s``):
 the output may still be fine, but the redundancy the operator relies on is gone.
+
+Runtime commands (the console's: output gate, boxes, reference reset; see
+:mod:`.control`) reach the loop through :meth:`LiveRunner.submit`: a function queued from
+any thread and run on the pipeline thread between two samples, with a
+:class:`~concurrent.futures.Future` for its result. Submitting never blocks and the loop
+never waits for a command; disk work (opening a recording) stays in the caller's thread.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import logging
+import queue
 import threading
 import time
 from collections.abc import Callable, Sequence
+from concurrent.futures import Future
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 from ..config import LruConfig
 from ..types import ImuSample, LaserScan, Pose, PoseStatus, Rig
@@ -35,6 +44,9 @@ from .output import OutputStage
 from .recorder import LiveRecorder, RecorderCounts
 from .sensors import LiveSensor, SensorHealth
 from .status import LatencyStats, RateMeter, StatusDisplay, StatusSnapshot
+
+if TYPE_CHECKING:
+    from ..pipeline import PipelineOutput
 
 log = logging.getLogger(__name__)
 
@@ -91,11 +103,19 @@ class LiveRunner:
         keep_latencies: bool = False,
         pipeline: object | None = None,
         clock: Callable[[], float] = time.monotonic,
+        gate: object | None = None,
+        on_scan: Callable[[Arrival, object, Pose | None], None] | None = None,
+        output_delay_s: float | None = None,
     ) -> None:
         """``sender`` is a :class:`~lru_core.telegrams.TelegramSender` (anything with
         ``send(pose)``); ``on_output(arrival, pose)`` is called after each pose left (from
         the output thread for IMU-cadence poses, see :mod:`.output`);
-        ``pipeline`` defaults to a fresh :class:`~lru_core.pipeline.LruPipeline`."""
+        ``pipeline`` defaults to a fresh :class:`~lru_core.pipeline.LruPipeline`;
+        ``gate`` (an :class:`~lru_core.live.gate.OutputGate`) sees the live status of every
+        output and of every health tick; ``on_scan(arrival, scan_result, pose)`` is called
+        on the pipeline thread after each scan's step and output (the console's scene; keep
+        it quick); ``output_delay_s`` overrides ``live.output_delay_s`` (a paced replay
+        has no IMU jitter to remove)."""
         from ..pipeline import LruPipeline
 
         self.config = config
@@ -109,6 +129,13 @@ class LiveRunner:
         self.on_output = on_output
         self._clock = clock
         self.pipeline = pipeline if pipeline is not None else LruPipeline(config.pipeline, rig)
+        self.gate = gate
+        self.on_scan = on_scan
+        self._commands: queue.SimpleQueue[tuple[Callable[[], object], Future]] = (
+            queue.SimpleQueue()
+        )
+        self.last_sample_t: float | None = None
+        """Time of the last sample the pipeline stepped, s (the run's sample clock)."""
         self._stop = threading.Event()
         self._scan_rates = {s.name: RateMeter() for s in self.sensors if s.kind == "scanner"}
         self._imu_rate = RateMeter()
@@ -119,7 +146,8 @@ class LiveRunner:
         self._report = LiveReport(scans={name: 0 for name in self._scan_rates})
         self._t_start = 0.0
         self.output = OutputStage(
-            sender, period_s=_cadence_period(config), delay_s=self.live.output_delay_s,
+            sender, period_s=_cadence_period(config),
+            delay_s=self.live.output_delay_s if output_delay_s is None else output_delay_s,
             on_sent=self._on_sent, thread_nice=self.live.output_thread_nice, clock=clock,
         )
 
@@ -131,6 +159,47 @@ class LiveRunner:
     @property
     def stopping(self) -> bool:
         return self._stop.is_set()
+
+    def submit(self, fn: Callable[[], object]) -> Future:
+        """Run ``fn()`` on the pipeline thread between two samples (any thread; never
+        blocks). The future holds its result or exception; it is cancelled if the loop
+        ends first."""
+        future: Future = Future()
+        self._commands.put((fn, future))
+        if self._stop.is_set():
+            self._drain_commands(cancel=True)
+        return future
+
+    def _drain_commands(self, cancel: bool = False) -> None:
+        while True:
+            try:
+                fn, future = self._commands.get_nowait()
+            except queue.Empty:
+                return
+            if cancel:
+                future.cancel()
+                continue
+            if not future.set_running_or_notify_cancel():
+                continue
+            try:
+                future.set_result(fn())
+            except BaseException as err:  # noqa: BLE001 - handed to the submitter
+                future.set_exception(err)
+
+    def reset_pipeline(self) -> None:
+        """A fresh pipeline (pipeline thread only, e.g. through :meth:`submit`): the filter
+        levels again and the next usable scan sets a new reference instant. Boxes set at
+        run time are carried over."""
+        from ..pipeline import LruPipeline
+
+        old = self.pipeline
+        fresh = LruPipeline(self.config.pipeline, self.rig)
+        boxes_of = getattr(old, "boxes", None)
+        if callable(boxes_of) and hasattr(fresh, "set_boxes"):
+            for name in self.rig.scanners:
+                fresh.set_boxes(name, boxes_of(name))
+        self.pipeline = fresh
+        self._report.last_pose = None
 
     # -- the loop ------------------------------------------------------------------------
     def run(self, duration_s: float | None = None) -> LiveReport:
@@ -158,10 +227,14 @@ class LiveRunner:
                     next_status = max(next_status + period, now + 0.5 * period)
                 wait = min(next_health, next_status, end) - now
                 item = self.hub.get(timeout=max(wait, 1e-3))
+                # Commands after the get: one submitted before a sample was put (a replay's
+                # seek resetting the pipeline) runs before that sample.
+                self._drain_commands()
                 if item is not None:
                     self._handle(item)
         finally:
             self._shutdown()
+            self._drain_commands(cancel=True)
         return self._report
 
     def _handle(self, item: Arrival) -> None:
@@ -179,6 +252,7 @@ class LiveRunner:
             self._imu_rate.tick(item.arrival_t)
             self._report.imu_samples += 1
         self._last_seen[name] = item.arrival_t
+        self.last_sample_t = sample.t
         try:
             out = self.pipeline.step(sample)
         except Exception:  # a pipeline bug on one sample must not stop the LRU
@@ -186,6 +260,12 @@ class LiveRunner:
             if self._report.step_errors <= 3:
                 log.exception("pipeline step failed on a %s sample", type(sample).__name__)
             return
+        self._send(item, out)
+        if is_scan and self.on_scan is not None:
+            self.on_scan(item, out.scan_result, out.pose)
+
+    def _send(self, item: Arrival, out: PipelineOutput) -> None:
+        is_scan = isinstance(item.sample, LaserScan)
         pose = out.pose
         if pose is None:
             return
@@ -196,6 +276,8 @@ class LiveRunner:
             return
         if self._down and pose.status == PoseStatus.OK:
             pose = dataclasses.replace(pose, status=PoseStatus.DEGRADED)
+        if self.gate is not None:
+            self.gate.observe(pose.status.value, item.arrival_t)  # type: ignore[attr-defined]
         if is_scan:
             sent_t = self.output.immediate(pose, item)
             self.latency.add(sent_t - item.arrival_t)
@@ -224,13 +306,21 @@ class LiveRunner:
                 down.append(h.name)
         self._health = health
         self._down = tuple(down)
+        if self.gate is not None:
+            self.gate.observe(self.live_status(), now)  # type: ignore[attr-defined]
 
-    def snapshot(self, now: float | None = None) -> StatusSnapshot:
-        now = self._clock() if now is None else now
+    def live_status(self) -> str:
+        """The pose status, DEGRADED while a sensor is down, INITIALISING before any pose."""
         pose = self._report.last_pose
         status = pose.status.value if pose is not None else PoseStatus.INITIALISING.value
         if self._down and status == PoseStatus.OK.value:
             status = PoseStatus.DEGRADED.value
+        return status
+
+    def snapshot(self, now: float | None = None) -> StatusSnapshot:
+        now = self._clock() if now is None else now
+        pose = self._report.last_pose
+        status = self.live_status()
         health = self._health
         return StatusSnapshot(
             elapsed_s=now - self._t_start,

@@ -1,26 +1,34 @@
 """The live path as one object: build it part by part, run it, tear it down in reverse order.
 
 :class:`LiveSession` is what ``lru run`` (through :func:`~lru_core.live.app.run_live`) and the
-console's real-time process (``backend.core.realtime``) both run. Entering it builds, in
-order: the rig (the scenario's with ``simulate``, else ``live.rig_file`` or the default rig), the pipeline (before any thread starts: fail fast),
-the warm-up, the recording switch (and the file when ``record`` is given), the IMU source,
-the emulators when simulating, the scanner sources, the telegram
-sender and the runner. Every part that needs closing is pushed on an
-:class:`contextlib.ExitStack` the moment it exists, so a failure half-way closes exactly what
-was built, newest first; leaving the ``with`` block does the same after a run.
+console's real-time process (``backend.core.realtime``) both run; its :attr:`control`
+carries the console's runtime commands (:mod:`.control`) and its :attr:`events` every event
+of the run. Entering it builds, in order: the rig (the scenario's with ``simulate``, the
+recording's with ``replay``, else ``live.rig_file`` or the default rig), the pipeline
+(before any thread starts: fail fast), the warm-up, the recording switch (and the file when
+``record`` is given), the IMU source, the emulators when simulating (or the paced replay),
+the scanner sources, the telegram sender and the runner. Every part that needs closing is
+pushed on an :class:`contextlib.ExitStack` the moment it exists, so a failure half-way
+closes exactly what was built, newest first; leaving the ``with`` block does the same after
+a run.
 
+The output gate exists only when the session is built with one (the console builds it from
+``console.output``); without it (``lru run``) every telegram is valid, as it always was.
 """
 
 from __future__ import annotations
 
 import contextlib
 import sys
+import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, TextIO
 
 from ..config import LruConfig, config_to_toml
 from ..types import Rig, default_rig
+from .control import LiveControl
+from .events import EventBus, LiveEvent
 from .hub import SampleHub
 from .recorder import LiveRecorder, RecorderSwitch
 from .runner import LiveReport, LiveRunner
@@ -35,12 +43,19 @@ class LiveSession:
         config: The validated configuration (telegram targets included).
         record: Record everything to this file from the start (``lru run --record``).
         simulate: Scenario name or path: emulate its sensors on 127.0.0.1.
+        replay: A v1 recording fed in real time instead of sensors (see
+            :mod:`lru_core.live.replay`), paced by ``replay_speed`` and ``replay_loop``.
         duration_s: With ``simulate``, how much to simulate (None: ``horizon_s``).
         seed: Simulator seed (default ``live.simulate.seed``).
         in_process: Run the emulators in this process instead of a child process.
         status_stream: Where the status line goes (None: no status line).
         keep_latencies: Keep every scan latency in the report (benchmarks, ``lru run``).
         imu_faults: An :class:`~lru_core.drivers.imu_udp.ImuUdpFaults` for the emulated IMU.
+        gate: The output gate (:class:`~lru_core.live.gate.OutputGate`), or None: every
+            telegram valid, as ``lru run`` always sent them. Its changes become events.
+        on_scan: ``on_scan(arrival, scan_result, pose)`` after each scan's step (see
+            :class:`~lru_core.live.runner.LiveRunner`).
+        on_output: ``on_output(arrival, pose)`` after each pose left.
     """
 
     def __init__(
@@ -49,23 +64,36 @@ class LiveSession:
         *,
         record: str | Path | None = None,
         simulate: str | Path | None = None,
+        replay: str | Path | None = None,
+        replay_speed: float = 1.0,
+        replay_loop: bool = False,
         duration_s: float | None = None,
         seed: int | None = None,
         in_process: bool = False,
         status_stream: TextIO | None = None,
         keep_latencies: bool = True,
         imu_faults: Any = None,
+        gate: Any = None,
+        on_scan: Callable[..., None] | None = None,
+        on_output: Callable[..., None] | None = None,
     ) -> None:
+        if simulate is not None and replay is not None:
+            raise ValueError("a live session either simulates or replays, not both")
         self.config = config
         self.record = record
         self.simulate = simulate
-        self.replay_path: Path | None = None
+        self.replay_path = None if replay is None else Path(replay)
+        self.replay_speed = replay_speed
+        self.replay_loop = replay_loop
         self.duration_s = duration_s
         self.seed = seed
         self.in_process = in_process
         self.status_stream = status_stream
         self.keep_latencies = keep_latencies
         self.imu_faults = imu_faults
+        self.gate = gate
+        self.on_scan = on_scan
+        self.on_output = on_output
         self.rig: Rig | None = None
         self.pipeline: Any = None
         self.recorder = RecorderSwitch()
@@ -74,6 +102,12 @@ class LiveSession:
         self.sensors: list[LiveSensor] = []
         self.emulators: Any = None
         """The emulated sensors when simulating (tests unplug scanners through it)."""
+        self.replay: Any = None
+        """The :class:`~lru_core.live.replay.PacedReplay` when replaying."""
+        self.events = EventBus(self._sample_clock, self._record_event)
+        """Every event of the run (gate, recordings, boxes, reference, notes)."""
+        self.control: LiveControl | None = None
+        """The runtime commands (built with the runner)."""
         self.sender: Any = None
         self.runner: LiveRunner | None = None
         self._stack = contextlib.ExitStack()
@@ -110,6 +144,11 @@ class LiveSession:
             from ..sim import load_scenario
 
             self.rig = load_scenario(self.simulate).rig
+        elif self.replay_path is not None:
+            from ..recording import RecordingReader
+
+            with RecordingReader(self.replay_path) as reader:
+                self.rig = reader.rig
         else:
             self.rig = _hardware_rig(config)
         rig = self.rig
@@ -119,17 +158,27 @@ class LiveSession:
         if self.record is not None:
             self.recorder.attach(self.new_recorder(self.record))
 
-        self._build_sensors(_imu_name(config, rig))
+        if self.replay_path is not None:
+            self._build_replay()
+        else:
+            self._build_sensors(_imu_name(config, rig))
 
         if config.drivers.telegrams.targets:
             from ..telegrams import TelegramSender
 
-            self.sender = self._stack.enter_context(TelegramSender(config.drivers.telegrams))
+            self.sender = self._stack.enter_context(
+                TelegramSender(config.drivers.telegrams, gate=self.gate)
+            )
         display = StatusDisplay(self.status_stream) if self.status_stream is not None else None
         self.runner = LiveRunner(
             config, rig, self.hub, self.sensors, sender=self.sender, recorder=self.recorder,
             display=display, keep_latencies=self.keep_latencies, pipeline=self.pipeline,
+            gate=self.gate, on_scan=self.on_scan, on_output=self.on_output,
+            output_delay_s=0.0 if self.replay_path is not None else None,
         )
+        if self.gate is not None:
+            self.gate.on_change = self._gate_changed
+        self.control = LiveControl(self)
 
     def _build_sensors(self, imu_name: str | None) -> None:
         config, rig, recorder = self.config, self.rig, self.recorder
@@ -193,6 +242,41 @@ class LiveSession:
         self._stack.callback(emulators.stop)
         emulators.start(imu_target)
         return emulators
+
+    def _build_replay(self) -> None:
+        from .replay import PacedReplay
+
+        assert self.replay_path is not None
+        self.replay = PacedReplay(self.replay_path, self.hub, speed=self.replay_speed,
+                                  loop=self.replay_loop, recorder=self.recorder,
+                                  on_discontinuity=self._replay_jumped)
+        self._stack.callback(self.replay.close)
+        self.sensors.extend(self.replay.sensors())
+
+    def _replay_jumped(self, reason: str) -> None:
+        # Called by the replay thread before the first sample after a seek or a loop: the
+        # runner resets the pipeline before it steps that sample (see LiveRunner.run).
+        if self.gate is not None:
+            self.gate.force_off(f"reference reset ({reason})")
+        if self.runner is not None:
+            self.runner.submit(self.runner.reset_pipeline)
+        self.events.emit("reference", f"reference reset: replay {reason}", actor="system")
+
+    # -- events ----------------------------------------------------------------------------
+    def _sample_clock(self) -> float:
+        runner = self.runner
+        if runner is not None and runner.last_sample_t is not None:
+            return runner.last_sample_t
+        return time.monotonic()
+
+    def _record_event(self, event: LiveEvent) -> None:
+        self.recorder.event(event.t, event.kind, event.message, actor=event.actor,
+                            data=event.data, utc=event.utc)
+
+    def _gate_changed(self, enabled: bool, reason: str, actor: str | None) -> None:
+        state = "enabled" if enabled else "disabled"
+        self.events.emit("gate", f"output {state}: {reason}", actor=actor,
+                         data={"enabled": enabled, "reason": reason})
 
     def new_recorder(self, path: str | Path, *, extra_meta: dict[str, str] | None = None
                      ) -> LiveRecorder:

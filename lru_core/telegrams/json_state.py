@@ -10,8 +10,10 @@ z up), ZYX Euler angles. Keys::
                                                   # pitch + = nose (B +x) DOWN, yaw + = ccw
      "vx": .., "vy": .., "vz": ..,                # m/s, velocity of B's origin in L (vz + up)
      "wx_deg_s": .., "wy_deg_s": .., "wz_deg_s": ..,  # body angular rate, deg/s
-     "covariance": [[..6..] x 6]}                 # of (x, y, z, roll, pitch, yaw) in SI:
+     "covariance": [[..6..] x 6],                 # of (x, y, z, roll, pitch, yaw) in SI:
                                                   # m², m·rad, rad² (not degrees)
+     "output_enabled": true}                      # the console's output gate; false: do
+                                                  # not use (always true for `lru run`)
 
 ``t`` is the pose time on the LRU's monotonic clock, s. Non-finite numbers are sent as
 ``null``.
@@ -40,7 +42,7 @@ def _finite(value: float) -> float | None:
     return v if math.isfinite(v) else None
 
 
-def json_state(pose: Pose, seq: int) -> dict[str, Any]:
+def json_state(pose: Pose, seq: int, *, output_enabled: bool = True) -> dict[str, Any]:
     """The state object (see module docstring) as a dict."""
     roll, pitch, yaw = np.rad2deg(pose.rpy)
     wx, wy, wz = np.rad2deg(pose.angular_rate)
@@ -63,12 +65,14 @@ def json_state(pose: Pose, seq: int) -> dict[str, Any]:
         "wy_deg_s": _finite(wy),
         "wz_deg_s": _finite(wz),
         "covariance": [[_finite(v) for v in row] for row in np.asarray(pose.covariance)],
+        "output_enabled": bool(output_enabled),
     }
 
 
-def encode_json_state(pose: Pose, seq: int) -> bytes:
+def encode_json_state(pose: Pose, seq: int, *, output_enabled: bool = True) -> bytes:
     """Compact UTF-8 JSON of :func:`json_state`."""
-    return json.dumps(json_state(pose, seq), separators=(",", ":"), allow_nan=False).encode()
+    return json.dumps(json_state(pose, seq, output_enabled=output_enabled),
+                      separators=(",", ":"), allow_nan=False).encode()
 
 
 def decode_json_state(data: bytes | str) -> tuple[int, Pose]:

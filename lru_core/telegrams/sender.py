@@ -3,6 +3,11 @@
 TSS1 needs accelerations that a :class:`~lru_core.types.Pose` does not carry; they are the
 finite difference of the velocities of consecutive poses handed to :meth:`send` (L frame:
 vertical = d(vz)/dt, positive up; horizontal = |d(vx, vy)/dt|), zero for the first pose.
+With an output gate (anything with a boolean ``enabled``; the console's
+:class:`~lru_core.live.gate.OutputGate`) each telegram is encoded with the gate's state at
+send time: TSS1 lower-case status and JSON ``output_enabled: false`` while it is off;
+``$PSXN,23`` has no validity field. Without a gate every telegram is valid.
+
 A failing ``sendto`` (e.g. no route, ICMP port unreachable) is counted, never raised: the
 pose output must keep going to the other targets.
 """
@@ -44,18 +49,24 @@ class TelegramSenderStats:
 class TelegramSender:
     """Encodes each pose into the configured telegram kinds and sends them to their targets."""
 
-    def __init__(self, config: TelegramConfig) -> None:
+    def __init__(self, config: TelegramConfig, *, gate: object | None = None) -> None:
         self.config = config
+        self.gate = gate
         self.stats = TelegramSenderStats()
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self._seq = 0
+        self._valid = True
         self._last_sent_t: float | None = None
         self._prev: tuple[float, np.ndarray] | None = None
         self._accel = (0.0, 0.0)
+        self.last_seq: int | None = None
+        """Sequence number of the last round sent (the JSON telegram's ``seq``)."""
+        self.last_valid = True
+        """Whether the last round was sent valid (gate on, or no gate)."""
         self._encoders: dict[str, Callable[[Pose], bytes]] = {
-            "tss1": lambda pose: encode_tss1(pose, *self._accel),
+            "tss1": lambda pose: encode_tss1(pose, *self._accel, valid=self._valid),
             "psxn": encode_psxn23,
-            "json": lambda pose: encode_json_state(pose, self._seq),
+            "json": lambda pose: encode_json_state(pose, self._seq, output_enabled=self._valid),
         }
         self._targets = [
             (t.kind, (t.host, t.port), f"{t.kind}@{t.host}:{t.port}") for t in config.targets
@@ -71,6 +82,7 @@ class TelegramSender:
         if not self._due(pose.t):
             return 0
         self._last_sent_t = pose.t
+        self._valid = self.gate is None or bool(self.gate.enabled)  # type: ignore[attr-defined]
         st.rounds += 1
         encoded: dict[str, bytes] = {}
         count = 0
@@ -92,6 +104,8 @@ class TelegramSender:
                 continue
             st.sent[name] += 1
             count += 1
+        self.last_seq = self._seq
+        self.last_valid = self._valid
         self._seq += 1
         return count
 

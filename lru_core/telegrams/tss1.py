@@ -33,6 +33,9 @@ toward the target; "port" = B's +y, to the left looking along x; see
 * ``M PPPP`` pitch, **positive bow (B +x) up** — the *negative* of our ZYX pitch (ours is
   positive nose down, a right-handed rotation about +y = left); 0.01°.
 
+While the console's output gate is off (``valid=False``) the letter is sent in lower case
+whatever the status, so a receiver never takes an ungated pose as settled.
+
 Values beyond a field's range are clamped to its limit; a non-finite pose raises
 :class:`~lru_core.telegrams.errors.TelegramEncodeError`.
 """
@@ -77,8 +80,13 @@ def encode_tss1(
     pose: Pose,
     horizontal_accel_m_s2: float = 0.0,
     vertical_accel_m_s2: float = 0.0,
+    *,
+    valid: bool = True,
 ) -> bytes:
     """The 27-byte TSS1 telegram for ``pose`` (accelerations in L, m/s², z up).
+
+    ``valid=False`` (the console's output gate is off) sends the status letter in lower
+    case, TSS's "not settled / do not use": ``F`` becomes ``f``, ``U`` becomes ``u``.
 
     Raises :class:`TelegramEncodeError` for a non-finite pose; non-finite accelerations are
     sent as 0.
@@ -89,12 +97,13 @@ def encode_tss1(
     if not math.isfinite(vertical_accel_m_s2):
         vertical_accel_m_s2 = 0.0
     roll, pitch = float(pose.rpy[0]), float(pose.rpy[1])
+    status = TSS1_STATUS[PoseStatus(pose.status)]
     h_counts = min(255, round(abs(horizontal_accel_m_s2) / HORIZONTAL_ACCEL_LSB_M_S2))
     v_counts = max(-32768, min(32767, round(vertical_accel_m_s2 / VERTICAL_ACCEL_LSB_M_S2)))
     text = (
         f":{h_counts:02X}{v_counts & 0xFFFF:04X}"
         f" {_signed_digits(float(pose.position[2]), HEAVE_LSB_M)}"
-        f"{TSS1_STATUS[PoseStatus(pose.status)]}"
+        f"{status if valid else status.lower()}"
         f"{_signed_digits(math.degrees(tss1_roll(roll, pitch)), ANGLE_LSB_DEG)}"
         f" {_signed_digits(-math.degrees(pitch), ANGLE_LSB_DEG)}\r\n"
     )
