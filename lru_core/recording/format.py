@@ -34,14 +34,5 @@ CREATE TABLE IF NOT EXISTS raw_telegrams (
 CREATE INDEX IF NOT EXISTS raw_telegrams_t ON raw_telegrams (t);
 """
 
-EVENTS_SQL = """
-CREATE TABLE IF NOT EXISTS events (
-    t REAL NOT NULL, utc TEXT NOT NULL, kind TEXT NOT NULL,
-    actor TEXT, message TEXT NOT NULL, data TEXT)
-"""
-"""The optional ``events`` table (operator actions, gate changes, notes); created by the first
-event, so the file stays v1 and older readers ignore it. ``t`` on the recording's clock, s;
-``utc`` ISO-8601; ``data`` JSON text or NULL."""
-
 REQUIRED_TABLES = ("meta", "laser_scans", "imu_samples")
 """Tables a v1 reader needs; ``truth``, ``poses`` and ``raw_telegrams`` are optional."""

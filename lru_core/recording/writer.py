@@ -13,7 +13,16 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..types import ImuSample, LaserScan, Pose, Rig
-from .format import EVENTS_SQL, FORMAT_NAME, FORMAT_VERSION, SCHEMA_SQL, RecordingError
+from .format import FORMAT_NAME, FORMAT_VERSION, SCHEMA_SQL, RecordingError
+
+EVENTS_SQL = """
+CREATE TABLE IF NOT EXISTS events (
+    t REAL NOT NULL, utc TEXT NOT NULL, kind TEXT NOT NULL,
+    actor TEXT, message TEXT NOT NULL, data TEXT)
+"""
+"""The optional ``events`` table (CONTRACT §2: operator actions, gate changes, notes), created
+by the first event, so a file without events is unchanged and every file stays v1. ``t`` on
+the recording's clock, s; ``utc`` ISO-8601; ``data`` JSON text or NULL."""
 
 
 class RecordingWriter:
