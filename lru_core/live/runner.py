@@ -136,6 +136,8 @@ class LiveRunner:
         )
         self.last_sample_t: float | None = None
         """Time of the last sample the pipeline stepped, s (the run's sample clock)."""
+        self.samples_stepped = 0
+        """Samples handed to the pipeline so far."""
         self._stop = threading.Event()
         self._scan_rates = {s.name: RateMeter() for s in self.sensors if s.kind == "scanner"}
         self._imu_rate = RateMeter()
@@ -253,6 +255,7 @@ class LiveRunner:
             self._report.imu_samples += 1
         self._last_seen[name] = item.arrival_t
         self.last_sample_t = sample.t
+        self.samples_stepped += 1
         try:
             out = self.pipeline.step(sample)
         except Exception:  # a pipeline bug on one sample must not stop the LRU
