@@ -1,0 +1,314 @@
+"""ConsoleSession: the one object the web layer talks to for everything real-time.
+
+It starts (or re-attaches to) the real-time process through the
+:class:`~backend.core.supervisor.Supervisor`, keeps the latest output, status and scene
+frame from the channel, hands every frame to listeners, and sends commands, each answered
+by the real-time process's acknowledgement. Nothing here is on the real-time path: the web
+process may be slow, stopped or killed and the telegrams go on.
+
+The real-time process gets exactly this session's configuration: it is written to
+``state_dir/realtime.toml`` (the validated config, as TOML) and passed with ``--config``.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import sys
+import threading
+import time
+from collections import deque
+from collections.abc import Callable
+from concurrent.futures import Future
+from concurrent.futures import TimeoutError as FutureTimeout
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+from lru_core.config import LruConfig, config_to_toml
+
+from .realtime import SOCKET_NAME
+from .scene_frame import SceneFrame, scene_from_body
+from .supervisor import Supervisor, default_env, realtime_alive
+
+log = logging.getLogger(__name__)
+
+Link = Literal["STARTING", "ATTACHED", "LOST"]
+REPO_ROOT = Path(__file__).resolve().parents[2]
+RECENT_EVENTS = 1000
+"""Events kept for :meth:`ConsoleSession.recent_events`."""
+
+
+class CommandError(Exception):
+    """A command the real-time process refused, or that was not acknowledged in time."""
+
+
+@dataclass(frozen=True)
+class SourceSpec:
+    """Where the real-time process's samples come from.
+
+    Args:
+        kind: "simulate" (a scenario's emulated sensors), "replay" (a recording fed in real
+            time) or "live" (the real sensors).
+        scenario: The scenario name or path, for "simulate".
+        recording: The recording, for "replay".
+        speed: Replay speed, × real time.
+        loop: Replay: start again at the end.
+    """
+
+    kind: Literal["simulate", "replay", "live"]
+    scenario: str | None = None
+    recording: Path | None = None
+    speed: float = 1.0
+    loop: bool = False
+
+    def __post_init__(self) -> None:
+        if self.kind == "simulate" and not self.scenario:
+            raise ValueError("a simulate source needs a scenario")
+        if self.kind == "replay" and self.recording is None:
+            raise ValueError("a replay source needs a recording")
+        if self.kind not in ("simulate", "replay", "live"):
+            raise ValueError(f"source kind {self.kind!r} is not simulate, replay or live")
+        if not 0.0 < self.speed <= 100.0:
+            raise ValueError("replay speed must be in (0, 100]")
+
+    def argv(self) -> list[str]:
+        """The real-time process's source arguments."""
+        if self.kind == "simulate":
+            return ["--simulate", str(self.scenario)]
+        if self.kind == "replay":
+            return ["--replay", str(self.recording), "--speed", repr(float(self.speed))] + (
+                ["--loop"] if self.loop else [])
+        return ["--live"]
+
+
+class ConsoleSession:
+    """See the module docstring and CONTRACT §3.
+
+    Args:
+        config: The validated configuration (``console.state_dir`` is where the socket,
+            the lock and the log go unless ``state_dir`` says otherwise).
+        source: Where the samples come from.
+        config_path: The file ``config`` was read from, if any (shown in the hello; the
+            real-time process gets ``config`` itself).
+        state_dir: Overrides ``config.console.state_dir``.
+        python: The interpreter of the real-time process.
+        extra_args: Appended to its command line (e.g. ``["--seed", "3"]``).
+    """
+
+    def __init__(
+        self,
+        config: LruConfig,
+        *,
+        source: SourceSpec,
+        config_path: str | None = None,
+        state_dir: str | Path | None = None,
+        python: str = sys.executable,
+        extra_args: tuple[str, ...] = (),
+    ) -> None:
+        self.config = config
+        self.source = source
+        self.config_path = config_path
+        self.state_dir = Path(state_dir if state_dir is not None else config.console.state_dir)
+        self.python = python
+        self.extra_args = tuple(extra_args)
+        self._link: Link = "STARTING"
+        self._lock = threading.Lock()
+        self._state: dict[str, Any] | None = None
+        self._status: dict[str, Any] | None = None
+        self._scene: SceneFrame | None = None
+        self._hello: dict[str, Any] | None = None
+        self._events: deque[dict[str, Any]] = deque(maxlen=RECENT_EVENTS)
+        self._listeners: list[Callable[[str, Any], None]] = []
+        self._pending: dict[int, Future] = {}
+        self._ids = itertools.count(1)
+        self._attached = threading.Event()
+        self._link_lost_t: float | None = None
+        self.supervisor: Supervisor | None = None
+
+    # -- lifecycle ----------------------------------------------------------------------------
+    @property
+    def socket_path(self) -> Path:
+        return self.state_dir / SOCKET_NAME
+
+    def realtime_argv(self) -> list[str]:
+        config_file = self.state_dir / "realtime.toml"
+        return [self.python, "-m", "backend.core.realtime", "--state-dir", str(self.state_dir),
+                "--config", str(config_file), *self.source.argv(), *self.extra_args]
+
+    def start(self) -> None:
+        """Attach to the live real-time process of ``state_dir``, or spawn one (returns at
+        once; :attr:`link` says when it is attached, :meth:`wait_attached` waits)."""
+        if self.supervisor is not None:
+            return
+        self.state_dir.mkdir(parents=True, exist_ok=True)
+        if not realtime_alive(self.state_dir):
+            # Only a process we start reads it: one already running keeps its own config.
+            (self.state_dir / "realtime.toml").write_text(config_to_toml(self.config),
+                                                         encoding="utf-8")
+        self.supervisor = Supervisor(
+            self.realtime_argv(), self.state_dir, on_frame=self._on_frame,
+            on_link=self._on_link, env=default_env(), cwd=REPO_ROOT,
+        )
+        self.supervisor.start()
+
+    def wait_attached(self, timeout_s: float = 60.0) -> bool:
+        """Until the link is ATTACHED (True) or ``timeout_s`` passed (False)."""
+        return self._attached.wait(timeout_s)
+
+    def stop(self, *, stop_realtime: bool = True) -> None:
+        """Detach; with ``stop_realtime`` also stop the real-time process (it finishes its
+        recording and stops the sensors), else leave it running for the next console."""
+        sup = self.supervisor
+        if sup is None:
+            return
+        if stop_realtime and self._link == "ATTACHED":
+            try:
+                self.command("shutdown", timeout_s=5.0)
+            except CommandError as err:
+                log.warning("the real-time process did not take the shutdown: %s", err)
+        sup.stop()
+        if stop_realtime:
+            if not sup.wait_process_exit(15.0) and sup.process is not None:
+                sup.process.terminate()
+                sup.wait_process_exit(5.0)
+        self._fail_pending("the console session stopped")
+        self.supervisor = None
+        self._on_link("LOST")
+
+    # -- what the web layer reads -------------------------------------------------------------
+    @property
+    def link(self) -> Link:
+        return self._link
+
+    def latest_state(self) -> dict[str, Any] | None:
+        """The last output as the JSON telegram's dict (``lru.state`` v1)."""
+        return self._state
+
+    def latest_scene(self) -> SceneFrame | None:
+        return self._scene
+
+    def hello(self) -> dict[str, Any] | None:
+        """What the real-time process said when the link came up (pid, source, start)."""
+        return self._hello
+
+    def status(self) -> dict[str, Any]:
+        """The real-time status (CONTRACT §3) with ``link``, ``restarts`` and ``rt_pid``;
+        while not attached only those and ``status`` "LOST"/"STARTING" are certain."""
+        with self._lock:
+            status = dict(self._status) if self._status is not None else {}
+        sup = self.supervisor
+        link = self._link
+        status["link"] = link
+        status["restarts"] = sup.restarts if sup is not None else 0
+        if self._hello is not None:
+            status["rt_pid"] = self._hello.get("rt_pid")
+        status.setdefault("rt_pid", None)
+        if link != "ATTACHED":
+            status["status"] = "LOST" if link == "LOST" else "INITIALISING"
+            status["output_enabled"] = False if link == "LOST" else status.get(
+                "output_enabled", False)
+        status.setdefault("source", self.source.kind)
+        return status
+
+    def recent_events(self) -> list[dict[str, Any]]:
+        """The last :data:`RECENT_EVENTS` events seen on the channel, oldest first."""
+        with self._lock:
+            return list(self._events)
+
+    def add_listener(self, fn: Callable[[str, Any], None]) -> Callable[[], None]:
+        """``fn(kind, payload)`` on the channel reader thread for "output", "status",
+        "scene" and "event" (and "link" with the new link); must not block. Returns the
+        unsubscribe function."""
+        with self._lock:
+            self._listeners.append(fn)
+
+        def remove() -> None:
+            with self._lock:
+                if fn in self._listeners:
+                    self._listeners.remove(fn)
+
+        return remove
+
+    # -- commands -----------------------------------------------------------------------------
+    def command(self, name: str, /, timeout_s: float = 2.0, **args: Any) -> dict[str, Any]:
+        """Send a command and wait for its acknowledgement (see CONTRACT §3 for the names
+        and arguments); raises :class:`CommandError` on refusal, timeout or a lost link."""
+        sup = self.supervisor
+        client = sup.client if sup is not None else None
+        if client is None or self._link != "ATTACHED":
+            raise CommandError(f"the real-time process is not attached (link {self._link})")
+        command_id = next(self._ids)
+        future: Future = Future()
+        with self._lock:
+            self._pending[command_id] = future
+        try:
+            client.send("command", {"id": command_id, "name": name, "args": args})
+            body = future.result(timeout_s)
+        except FutureTimeout:
+            raise CommandError(f"{name}: no acknowledgement within {timeout_s:g} s") from None
+        except OSError as err:
+            raise CommandError(f"{name}: the channel failed: {err}") from None
+        finally:
+            with self._lock:
+                self._pending.pop(command_id, None)
+        if not body.get("ok"):
+            raise CommandError(str(body.get("error") or f"{name} was refused"))
+        result = body.get("result")
+        return result if isinstance(result, dict) else {"result": result}
+
+    # -- channel callbacks --------------------------------------------------------------------
+    def _on_link(self, link: Link) -> None:
+        self._link = link
+        if link == "ATTACHED":
+            self._attached.set()
+        else:
+            self._attached.clear()
+            self._link_lost_t = time.monotonic()
+            self._fail_pending(f"link {link}")
+        self._notify("link", link)
+
+    def _on_frame(self, kind: str, body: Any) -> None:
+        if kind == "output":
+            self._state = body
+        elif kind == "status":
+            with self._lock:
+                self._status = body
+        elif kind == "scene":
+            try:
+                body = scene_from_body(body)
+            except (KeyError, TypeError, ValueError) as err:
+                log.warning("bad scene frame: %s", err)
+                return
+            self._scene = body
+        elif kind == "event":
+            with self._lock:
+                self._events.append(body)
+        elif kind == "ack":
+            with self._lock:
+                future = self._pending.get(body.get("id"))
+            if future is not None and not future.done():
+                future.set_result(body)
+            return
+        elif kind == "hello":
+            self._hello = body
+            return
+        else:
+            return
+        self._notify(kind, body)
+
+    def _notify(self, kind: str, payload: Any) -> None:
+        with self._lock:
+            listeners = list(self._listeners)
+        for fn in listeners:
+            try:
+                fn(kind, payload)
+            except Exception:  # noqa: BLE001 - one bad listener must not starve the others
+                log.exception("console listener failed on %s", kind)
+
+    def _fail_pending(self, reason: str) -> None:
+        with self._lock:
+            pending = list(self._pending.values())
+        for future in pending:
+            if not future.done():
+                future.set_result({"ok": False, "error": reason})
