@@ -169,9 +169,10 @@ class ConsoleSession:
                 log.warning("the real-time process did not take the shutdown: %s", err)
         sup.stop()
         if stop_realtime:
-            if not sup.wait_process_exit(15.0) and sup.process is not None:
+            pid = self._hello.get("rt_pid") if self._hello else None
+            if not sup.wait_process_exit(15.0, pid) and sup.process is not None:
                 sup.process.terminate()
-                sup.wait_process_exit(5.0)
+                sup.wait_process_exit(5.0, pid)
         self._fail_pending("the console session stopped")
         self.supervisor = None
         self._on_link("LOST")

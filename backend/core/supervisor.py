@@ -114,18 +114,19 @@ class Supervisor:
         if self._thread.is_alive() and self._thread is not threading.current_thread():
             self._thread.join(5.0)
 
-    def wait_process_exit(self, timeout_s: float) -> bool:
-        """Until no real-time process holds the lock (or ``timeout_s``); reaps our child."""
+    def wait_process_exit(self, timeout_s: float, pid: int | None = None) -> bool:
+        """Until the real-time process has exited (our child: reaped; else ``pid``, the one
+        we attached to, is gone) and no process holds the lock, or ``timeout_s``; True if
+        it did."""
         deadline = time.monotonic() + timeout_s
+        ours = self.process is not None and (pid is None or pid == self.process.pid)
+        if ours:
+            try:
+                self.process.wait(max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                return False
         while time.monotonic() < deadline:
-            if self.process is not None:
-                self.process.poll()
-            if not realtime_alive(self.state_dir):
-                if self.process is not None:
-                    try:
-                        self.process.wait(1.0)
-                    except subprocess.TimeoutExpired:
-                        pass
+            if not realtime_alive(self.state_dir) and (ours or pid is None or not _exists(pid)):
                 return True
             time.sleep(0.05)
         return False
@@ -196,6 +197,16 @@ class Supervisor:
     @property
     def pid(self) -> int | None:
         return None if self.process is None else self.process.pid
+
+
+def _exists(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 def default_env() -> dict[str, str]:
