@@ -96,7 +96,6 @@ class Publisher:
         self._next_map_copy: dict[str, float] = {}
         self._stop = threading.Event()
         self._latency: dict[str, LatencyStats] = {}
-        self._rates: dict[str, RateMeter] = {}
         self._out_rate = RateMeter()
         self.outputs_published = 0
         self.started_utc = utc_now()
@@ -192,9 +191,7 @@ class Publisher:
         stats = self._latency.get(name)
         if stats is None:
             stats = self._latency[name] = LatencyStats(2000)
-            self._rates[name] = RateMeter()
         stats.add(sent_t - arrival.arrival_t)
-        self._rates[name].tick(sent_t)
         self._out_rate.tick(sent_t)
         self.outputs_published += 1
         self._last_state = state
