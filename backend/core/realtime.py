@@ -459,8 +459,11 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.WARNING,
                         format="%(asctime)s %(levelname)s %(name)s: %(message)s")
     from lru_core.config import ConfigError, load_config
+    from lru_core.live.emulated import EmulatorError
     from lru_core.live.gate import OutputGate
-    from lru_core.live.session import LiveSession
+    from lru_core.live.session import LiveSession, LiveSetupError
+    from lru_core.recording import RecordingError
+    from lru_core.sim import ScenarioError
 
     state_dir = Path(args.state_dir)
     state_dir.mkdir(parents=True, exist_ok=True)
@@ -507,6 +510,9 @@ def main(argv: list[str] | None = None) -> int:
                 session.run(None)
             finally:
                 publisher.close()
+    except (LiveSetupError, EmulatorError, RecordingError, ScenarioError, OSError) as err:
+        print(f"realtime: cannot start: {err}", file=sys.stderr, flush=True)
+        return 2
     except Exception as err:  # noqa: BLE001 - logged with the reason, the supervisor restarts
         log.exception("real-time process failed: %s", err)
         return 1

@@ -206,6 +206,10 @@ class ConsoleSession:
             status["rt_pid"] = self._hello.get("rt_pid")
         status.setdefault("rt_pid", None)
         if link != "ATTACHED":
+            if sup is not None and sup.last_exit_code not in (None, 0):
+                status["rt_error"] = (f"the real-time process exited with code "
+                                      f"{sup.last_exit_code}: "
+                                      + " | ".join(sup.last_log_lines(1)))
             status["status"] = "LOST" if link == "LOST" else "INITIALISING"
             status["output_enabled"] = False if link == "LOST" else status.get(
                 "output_enabled", False)

@@ -93,6 +93,8 @@ class Supervisor:
         self.restarts = 0
         """Spawns after the first (a real-time process died and was replaced)."""
         self.attaches = 0
+        self.last_exit_code: int | None = None
+        """Exit code of the last real-time process we spawned that ended (None: none did)."""
         self.client: ChannelClient | None = None
         self._closed = threading.Event()
         self._stop = threading.Event()
@@ -158,7 +160,24 @@ class Supervisor:
             next_spawn = time.monotonic() + delay
 
     def _child_alive(self) -> bool:
-        return self.process is not None and self.process.poll() is None
+        if self.process is None:
+            return False
+        code = self.process.poll()
+        if code is None:
+            return True
+        self.last_exit_code = code
+        return False
+
+    def last_log_lines(self, n: int = 3) -> list[str]:
+        """The end of ``DIR/realtime.log`` (why a real-time process would not start)."""
+        try:
+            with open(self.state_dir / LOG_NAME, "rb") as fh:
+                fh.seek(0, os.SEEK_END)
+                fh.seek(max(0, fh.tell() - 4096))
+                lines = fh.read().decode("utf-8", "replace").splitlines()
+        except OSError:
+            return []
+        return [line for line in lines if line.strip()][-n:]
 
     def _try_connect(self) -> ChannelClient | None:
         if not self.socket_path.exists():
@@ -183,6 +202,9 @@ class Supervisor:
     def _spawn(self) -> None:
         log_path = self.state_dir / LOG_NAME
         with open(log_path, "ab") as log_file:
+            stamp = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
+            log_file.write(f"--- {stamp} starting: {' '.join(self.argv)}\n".encode())
+            log_file.flush()
             self.process = subprocess.Popen(
                 self.argv, stdin=subprocess.DEVNULL, stdout=log_file, stderr=subprocess.STDOUT,
                 start_new_session=True, close_fds=True, env=self.env,
