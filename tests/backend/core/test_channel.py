@@ -1,0 +1,112 @@
+"""The channel on a real Unix socket: framing with arrays, bad frames refused, a slow reader
+loses frames without delaying the sender or the other readers; and the supervisor's back-off
+on a real-time process that cannot start."""
+
+from __future__ import annotations
+
+import socket
+import struct
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from backend.core.channel import (
+    CLIENT_QUEUE_FRAMES,
+    ChannelClient,
+    ChannelError,
+    ChannelServer,
+    decode_payload,
+    encode_frame,
+)
+from backend.core.scene_frame import SceneFrame, ScannerScene, scene_from_body, scene_to_body
+from backend.core.supervisor import Supervisor
+
+from _realtime_helpers import wait_for
+
+
+def test_frames_round_trip_with_arrays_and_bad_frames_are_refused() -> None:
+    points = np.arange(12, dtype=np.float32).reshape(4, 3)
+    frame = encode_frame("scene", {"a": points, "n": [1, {"b": np.uint8(3)}], "s": "x"})
+    kind, body = decode_payload(frame[4:])
+    assert kind == "scene" and body["n"] == [1, {"b": 3}] and body["s"] == "x"
+    assert body["a"].dtype == np.float32 and np.array_equal(body["a"], points)
+    assert struct.unpack(">I", frame[:4])[0] == len(frame) - 4
+    for bad in (b"\x00\x00\x00\x05{}", b"\x00\x00\x00\x02{}",
+                struct.pack(">I", 9) + b'{"kind":1}',
+                struct.pack(">I", 40) + b'{"kind":"x","body":{"__array__":0},"arrays":[]}'):
+        with pytest.raises(ChannelError):
+            decode_payload(bad)
+
+
+def test_scene_frame_survives_the_channel() -> None:
+    scanner = ScannerScene("horizontal", 1.5, np.ones((3, 3), np.float32),
+                           np.array([0, 1, 2], np.uint8), np.zeros((1, 2, 3), np.float32),
+                           np.zeros((2, 7), np.float32), kept=2, dropped=1)
+    frame = SceneFrame(2.0, {"type": "lru.state", "seq": 4}, {"horizontal": scanner},
+                       boxes={"horizontal": [{"kind": "include"}]})
+    kind, body = decode_payload(encode_frame("scene", scene_to_body(frame))[4:])
+    back = scene_from_body(body)
+    assert back.scanners["horizontal"].kept == 2 and back.state["seq"] == 4
+    assert np.array_equal(back.scanners["horizontal"].point_class, [0, 1, 2])
+    assert back.map_lines_l.shape == (0, 2, 3) and back.boxes == frame.boxes
+
+
+def test_a_slow_reader_loses_frames_and_delays_no_one(tmp_path) -> None:
+    path = tmp_path / "ch.sock"
+    commands = []
+    server = ChannelServer(path, on_command=lambda reply, body: (commands.append(body),
+                                                                 reply("ack", {"id": body["id"]})),
+                           hello=lambda: {"protocol": 1})
+    got: list = []
+    acks = threading.Event()
+
+    def on_frame(kind, body) -> None:
+        got.append(kind)
+        if kind == "ack":
+            acks.set()
+
+    closed = threading.Event()
+    fast = ChannelClient(path, on_frame=on_frame, on_close=closed.set)
+    slow = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)  # connects, never reads
+    slow.connect(str(path))
+    assert wait_for(lambda: server.clients == 2, 2.0)
+    payload = encode_frame("output", {"pad": "x" * 4000})
+    n = 3 * CLIENT_QUEUE_FRAMES  # 6 MB: more than the slow one's socket buffer and queue
+    longest = 0.0
+    for _ in range(n):
+        t0 = time.monotonic()
+        server.broadcast(payload)
+        longest = max(longest, time.monotonic() - t0)
+        time.sleep(0.001)  # ~1 kHz, ten times the output rate: the fast reader keeps up
+    assert wait_for(lambda: got.count("output") == n, 10.0), "the fast reader lost frames"
+    assert server.dropped() > 0  # the slow one lost its oldest
+    assert longest < 1.0  # never waited for the slow reader (it would block forever)
+    fast.send("command", {"id": 7, "name": "x"})
+    assert acks.wait(2.0) and commands == [{"id": 7, "name": "x"}]
+    with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as hostile:
+        hostile.connect(str(path))
+        hostile.sendall(struct.pack(">I", 2**31) + b"junk")  # a length out of bounds
+        assert wait_for(lambda: server.clients == 2, 2.0)  # dropped, the others stay
+    server.close()
+    assert closed.wait(2.0)  # the console sees the end at once
+    slow.close()
+    fast.close()
+
+
+def test_supervisor_backs_off_a_process_that_cannot_start(tmp_path) -> None:
+    argv = [sys.executable, "-c",
+            "import sys; print('realtime: cannot start: boom', file=sys.stderr); sys.exit(2)"]
+    links = []
+    sup = Supervisor(argv, tmp_path, on_frame=lambda *a: None, on_link=links.append,
+                     backoff_min_s=0.2, backoff_max_s=0.8)
+    sup.start()
+    try:
+        assert wait_for(lambda: sup.spawns >= 3, 30.0)
+    finally:
+        sup.stop()
+    assert sup.last_exit_code == 2 and sup.restarts == sup.spawns - 1
+    assert "boom" in sup.last_log_lines(1)[0]
+    assert links == []  # never attached
