@@ -37,6 +37,10 @@ Link = Literal["STARTING", "ATTACHED", "LOST"]
 REPO_ROOT = Path(__file__).resolve().parents[2]
 RECENT_EVENTS = 1000
 """Events kept for :meth:`ConsoleSession.recent_events`."""
+STALE_AFTER_S = 1.0
+"""An attached real-time process that sent no frame for this long (it sends status at
+~5 Hz whatever its sensors do) is reported LOST until frames come again, s: it is alive but
+hung, which the supervisor cannot repair by a restart."""
 
 
 class CommandError(Exception):
@@ -124,6 +128,9 @@ class ConsoleSession:
         self._ids = itertools.count(1)
         self._attached = threading.Event()
         self._link_lost_t: float | None = None
+        self._last_frame_t = 0.0
+        self._stale = False
+        self._watchdog_stop = threading.Event()
         self.supervisor: Supervisor | None = None
 
     # -- lifecycle ----------------------------------------------------------------------------
@@ -151,6 +158,8 @@ class ConsoleSession:
             on_link=self._on_link, env=default_env(), cwd=REPO_ROOT,
         )
         self.supervisor.start()
+        self._watchdog_stop.clear()
+        threading.Thread(target=self._watchdog, name="console-watchdog", daemon=True).start()
 
     def wait_attached(self, timeout_s: float = 60.0) -> bool:
         """Until the link is ATTACHED (True) or ``timeout_s`` passed (False)."""
@@ -167,6 +176,7 @@ class ConsoleSession:
                 self.command("shutdown", timeout_s=5.0)
             except CommandError as err:
                 log.warning("the real-time process did not take the shutdown: %s", err)
+        self._watchdog_stop.set()
         sup.stop()
         if stop_realtime:
             pid = self._hello.get("rt_pid") if self._hello else None
@@ -263,7 +273,19 @@ class ConsoleSession:
         return result if isinstance(result, dict) else {"result": result}
 
     # -- channel callbacks --------------------------------------------------------------------
+    def _watchdog(self) -> None:
+        while not self._watchdog_stop.wait(0.1):
+            if (self._link == "ATTACHED"
+                    and time.monotonic() - self._last_frame_t > STALE_AFTER_S):
+                self._stale = True
+                log.warning("no frame from the real-time process for %.1f s", STALE_AFTER_S)
+                self._on_link("LOST")
+
     def _on_link(self, link: Link) -> None:
+        if link == "ATTACHED":
+            self._last_frame_t = time.monotonic()
+        if link != "LOST":
+            self._stale = False
         self._link = link
         if link == "ATTACHED":
             self._attached.set()
@@ -274,6 +296,10 @@ class ConsoleSession:
         self._notify("link", link)
 
     def _on_frame(self, kind: str, body: Any) -> None:
+        self._last_frame_t = time.monotonic()
+        if self._stale and kind != "hello":
+            self._stale = False
+            self._on_link("ATTACHED")  # a hung real-time process came back
         if kind == "output":
             self._state = body
         elif kind == "status":

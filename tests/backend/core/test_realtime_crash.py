@@ -3,8 +3,9 @@ the real-time process's death at once and brings it back.
 
 One test, in order: a child python process holds a ConsoleSession that spawned the
 real-time process; the child is SIGKILLed, the telegrams go on; a new ConsoleSession here
-re-attaches to the same real-time process; that one is SIGKILLed: the link is LOST within
-0.5 s, the supervisor restarts it and the session re-attaches.
+re-attaches to the same real-time process; stopped (SIGSTOP) it is LOST until it goes on;
+SIGKILLed, the link is LOST within 0.5 s, the supervisor restarts it and the session
+re-attaches.
 """
 
 from __future__ import annotations
@@ -81,7 +82,16 @@ def test_realtime_survives_the_console_and_the_console_survives_the_realtime(tmp
         assert wait_for(lambda: session.latest_state() is not None, 5.0)
         assert session.command("event", kind="note", message="re-attached")["t"] > 0
 
-        # 3. The real-time process dies: LOST within 0.5 s, restarted, re-attached.
+        # 3. A hung real-time process (stopped, its socket open) is LOST until it goes on.
+        os.kill(rt_pid, signal.SIGSTOP)
+        try:
+            assert wait_for(lambda: session.link == "LOST", 5.0), "a hung process looked fine"
+        finally:
+            os.kill(rt_pid, signal.SIGCONT)
+        assert session.wait_attached(10.0) and session.hello()["rt_pid"] == rt_pid
+        assert session.supervisor.spawns == 0  # alive: nothing to restart
+
+        # 4. The real-time process dies: LOST within 0.5 s, restarted, re-attached.
         os.kill(rt_pid, signal.SIGKILL)
         t_kill = time.monotonic()
         assert wait_for(lambda: session.link == "LOST", 2.0, step=0.005)
