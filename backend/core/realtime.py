@@ -19,7 +19,8 @@ and the encoding; each console then has its own sender thread and bounded queue
 (:class:`~backend.core.channel.ChannelServer`). A slow or dead console loses frames; the
 live path never notices. Commands run on one command thread, each answered by an ``ack``;
 what they do to the pipeline runs on the pipeline thread between samples
-(:class:`~lru_core.live.control.LiveControl`).
+(:class:`~lru_core.live.control.LiveControl`). So does the status snapshot, 5 times a second
+(tens of µs): the runner's rates and latency windows are the pipeline thread's own.
 """
 
 from __future__ import annotations
@@ -127,7 +128,7 @@ class Publisher:
         else:
             gate = self.session.gate
             seq, valid = None, gate is None or gate.enabled
-        self._outputs.put((pose, arrival, time.monotonic(), seq, valid))
+        self._outputs.put(("output", pose, arrival, time.monotonic(), seq, valid))
 
     def on_scan(self, arrival: Any, result: Any, pose: Any) -> None:
         """After each scan's step (pipeline thread)."""
@@ -161,13 +162,13 @@ class Publisher:
                 item = self._outputs.get(timeout=max(1e-3, min(next_status, next_scene) - now))
             except queue.Empty:
                 continue
-            self._safe(self._publish_output, item)
+            self._safe(self._publish_item, item)
             while True:  # a backlog goes out in one go
                 try:
                     item = self._outputs.get_nowait()
                 except queue.Empty:
                     break
-                self._safe(self._publish_output, item)
+                self._safe(self._publish_item, item)
 
     def _safe(self, fn: Any, *args: Any) -> None:
         try:
@@ -181,8 +182,14 @@ class Publisher:
         self._seq = seq + 1
         return json_state(pose, seq, output_enabled=valid)
 
-    def _publish_output(self, item: tuple) -> None:
-        pose, arrival, sent_t, seq, valid = item
+    def _publish_item(self, item: tuple) -> None:
+        if item[0] == "event":
+            self.server.broadcast(encode_frame("event", item[1].as_dict()))
+        else:
+            self._publish_output(*item[1:])
+
+    def _publish_output(self, pose: Any, arrival: Any, sent_t: float, seq: int | None,
+                        valid: bool) -> None:
         state = self._state(pose, seq, valid)
         state["t_arrival_monotonic"] = arrival.arrival_t
         state["t_sent_monotonic"] = sent_t
@@ -346,7 +353,8 @@ class Publisher:
             pass  # already stopped
 
     def _on_event(self, event: LiveEvent) -> None:
-        self.server.broadcast(encode_frame("event", event.as_dict()))
+        # Gate events come from the pipeline thread: encode them on the publisher's.
+        self._outputs.put(("event", event))
 
     # -- commands -----------------------------------------------------------------------------
     def _hello(self) -> dict[str, Any]:

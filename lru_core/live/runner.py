@@ -202,6 +202,8 @@ class LiveRunner:
                 fresh.set_boxes(name, boxes_of(name))
         self.pipeline = fresh
         self._report.last_pose = None
+        if self.gate is not None:  # no OK left over from the old reference
+            self.gate.observe(self.live_status(), self._clock())  # type: ignore[attr-defined]
 
     # -- the loop ------------------------------------------------------------------------
     def run(self, duration_s: float | None = None) -> LiveReport:
