@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import itertools
 import logging
+import os
 import sys
 import threading
 import time
@@ -153,9 +154,14 @@ class ConsoleSession:
             # Only a process we start reads it: one already running keeps its own config.
             (self.state_dir / "realtime.toml").write_text(config_to_toml(self.config),
                                                          encoding="utf-8")
+        env = default_env()
+        # The same working directory as this process, so relative paths in the config and
+        # in commands mean the same file on both sides; the repo on the path for `-m`.
+        env["PYTHONPATH"] = os.pathsep.join(
+            p for p in (str(REPO_ROOT), env.get("PYTHONPATH", "")) if p)
         self.supervisor = Supervisor(
             self.realtime_argv(), self.state_dir, on_frame=self._on_frame,
-            on_link=self._on_link, env=default_env(), cwd=REPO_ROOT,
+            on_link=self._on_link, env=env,
         )
         self.supervisor.start()
         self._watchdog_stop.clear()

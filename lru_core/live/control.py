@@ -125,22 +125,17 @@ class LiveControl:
 
     # -- boxes ---------------------------------------------------------------------------------
     def boxes(self) -> dict[str, list[dict[str, Any]]]:
-        """The boxes in force per scanner as ScanBox dicts ({} before the pipeline has them)."""
+        """The boxes in force per scanner, as ScanBox dicts."""
         pipeline = self.session.runner.pipeline if self.session.runner else self.session.pipeline
-        boxes_of = getattr(pipeline, "boxes", None)
-        if not callable(boxes_of):
-            return {}
-        return {name: [b.model_dump(mode="json") for b in boxes_of(name)]
+        return {name: [b.model_dump(mode="json") for b in pipeline.boxes(name)]
                 for name in self.session.rig.scanners}
 
     def set_boxes(self, scanner: str, boxes: Sequence[Any], *, actor: str | None = None
                   ) -> dict[str, Any]:
         """Validate here (this thread), apply on the pipeline thread (atomically at that
         scanner's next scan)."""
-        try:
-            from ..config.preprocess import ScanBox  # type: ignore[attr-defined]
-        except ImportError:
-            raise CommandRefused("this LRU's pipeline has no settable boxes") from None
+        from ..config.preprocess import ScanBox
+
         rig = self.session.rig
         if scanner not in rig.scanners:
             raise CommandRefused(f"{scanner!r} is not a scanner of the rig "

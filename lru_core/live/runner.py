@@ -196,10 +196,8 @@ class LiveRunner:
 
         old = self.pipeline
         fresh = LruPipeline(self.config.pipeline, self.rig)
-        boxes_of = getattr(old, "boxes", None)
-        if callable(boxes_of) and hasattr(fresh, "set_boxes"):
-            for name in self.rig.scanners:
-                fresh.set_boxes(name, boxes_of(name))
+        for name in self.rig.scanners:
+            fresh.set_boxes(name, old.boxes(name))  # type: ignore[attr-defined]
         self.pipeline = fresh
         self._report.last_pose = None
         if self.gate is not None:  # no OK left over from the old reference

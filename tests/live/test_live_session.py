@@ -61,3 +61,29 @@ def test_a_recording_attached_mid_run_is_a_valid_file_with_its_events(tmp_path) 
     db.close()
     assert [r[1:5] for r in rows] == [("note", "test", "started mid-run", '{"k":1}')]
     assert rows[0][5].endswith("+00:00")
+
+
+def test_a_reference_reset_keeps_the_boxes_set_at_run_time() -> None:
+    from lru_core.config.preprocess import ScanBox
+    from lru_core.live.gate import OutputGate
+    from lru_core.live.hub import SampleHub
+    from lru_core.live.runner import LiveRunner
+    from lru_core.types import default_rig
+
+    cfg = config_from_dict({})
+    rig = default_rig()
+    gate = OutputGate()
+    gate.observe("OK", 0.0)
+    runner = LiveRunner(cfg, rig, SampleHub(), [], gate=gate)
+    name = next(iter(rig.scanners))
+    boxes = [ScanBox(kind="include", frame="vessel", x_min_m=7.0, x_max_m=15.0,
+                     second_min_m=-5.0, second_max_m=5.0),
+             ScanBox(kind="exclude", frame="target", x_min_m=8.0, x_max_m=9.0,
+                     second_min_m=-1.0, second_max_m=1.0)]
+    runner.pipeline.set_boxes(name, boxes)
+    old = runner.pipeline
+    future = runner.submit(runner.reset_pipeline)
+    runner._drain_commands()  # what the loop does between two samples
+    assert future.done() and future.exception() is None
+    assert runner.pipeline is not old and tuple(runner.pipeline.boxes(name)) == tuple(boxes)
+    assert gate.status == "INITIALISING"  # no OK left over from the old reference
