@@ -61,6 +61,7 @@ STATUS_PERIOD_S = 0.2
 OUTPUT_BACKLOG = 2048
 """Outputs waiting for the publisher before new ones are dropped (~20 s at 100 Hz)."""
 EXIT_ALREADY_RUNNING = 3
+_ASK = object()
 
 
 def _finite_or_none(value: float | None) -> float | None:
@@ -153,7 +154,7 @@ class Publisher:
         while not self._stop.is_set():
             now = time.monotonic()
             if now >= next_status:
-                self._safe(self._publish_status)
+                self._safe(self._request_status)
                 next_status = max(next_status + STATUS_PERIOD_S, now)
             if now >= next_scene:
                 self._safe(self._publish_scene)
@@ -185,8 +186,19 @@ class Publisher:
     def _publish_item(self, item: tuple) -> None:
         if item[0] == "event":
             self.server.broadcast(encode_frame("event", item[1].as_dict()))
+        elif item[0] == "status":
+            future = item[1]
+            snap = None if future.cancelled() or future.exception() else future.result()
+            self._publish_status(snap)
         else:
             self._publish_output(*item[1:])
+
+    def _request_status(self) -> None:
+        # The snapshot is taken on the pipeline thread between two samples; the publisher
+        # does not wait for it (outputs keep flowing), the status goes out when it is there.
+        runner = self.session.runner
+        future = runner.submit(runner.snapshot)
+        future.add_done_callback(lambda f: self._outputs.put(("status", f)))
 
     def _publish_output(self, pose: Any, arrival: Any, sent_t: float, seq: int | None,
                         valid: bool) -> None:
@@ -251,14 +263,16 @@ class Publisher:
         )
         self.server.broadcast(encode_frame("scene", scene_to_body(frame)))
 
-    def status(self) -> dict[str, Any]:
-        """The status dict (CONTRACT §3), without the console's ``link`` and ``restarts``."""
+    def status(self, snap: Any = _ASK) -> dict[str, Any]:
+        """The status dict (CONTRACT §3), without the console's ``link`` and ``restarts``;
+        ``snap`` is the runner's snapshot (default: asked for, waiting up to 0.5 s)."""
         session = self.session
         runner = session.runner
-        try:
-            snap = runner.submit(runner.snapshot).result(0.5)
-        except Exception:  # noqa: BLE001 - a busy or stopping pipeline: report what we have
-            snap = None
+        if snap is _ASK:
+            try:
+                snap = runner.submit(runner.snapshot).result(0.5)
+            except Exception:  # noqa: BLE001 - a busy or stopping pipeline: what we have
+                snap = None
         now = time.monotonic()
         health = {s.name: s.health() for s in session.sensors}
         down = set(snap.down) if snap is not None else set()
@@ -328,8 +342,8 @@ class Publisher:
             "hub_discarded": session.hub.discarded,
         }
 
-    def _publish_status(self) -> None:
-        status = self.status()
+    def _publish_status(self, snap: Any) -> None:
+        status = self.status(snap)
         self._guard_disk(status)
         self.server.broadcast(encode_frame("status", status))
 
