@@ -38,7 +38,7 @@ Link = Literal["STARTING", "ATTACHED", "LOST"]
 REPO_ROOT = Path(__file__).resolve().parents[2]
 RECENT_EVENTS = 1000
 """Events kept for :meth:`ConsoleSession.recent_events`."""
-STALE_AFTER_S = 1.0
+STALE_AFTER_S = 2.0
 """An attached real-time process that sent no frame for this long (it sends status at
 ~5 Hz whatever its sensors do) is reported LOST until frames come again, s: it is alive but
 hung, which the supervisor cannot repair by a restart."""
