@@ -111,6 +111,7 @@ class LiveSession:
         self.sender: Any = None
         self.runner: LiveRunner | None = None
         self._stack = contextlib.ExitStack()
+        self._stop_requested = False
 
     @property
     def source(self) -> str:
@@ -302,10 +303,14 @@ class LiveSession:
         """Run the loop in this thread until :meth:`stop` or ``duration_s``."""
         if self.runner is None:
             raise RuntimeError("LiveSession.run needs the session entered (use `with`)")
+        if self._stop_requested:  # a SIGTERM during the warm-up: never start the sensors
+            return LiveReport()
         return self.runner.run(duration_s)
 
     def stop(self) -> None:
-        """Ask the loop to finish (any thread, signal handlers too)."""
+        """Ask the loop to finish (any thread, signal handlers too). Asked while the session
+        is still being built, :meth:`run` returns at once."""
+        self._stop_requested = True
         if self.runner is not None:
             self.runner.stop()
 
