@@ -87,3 +87,15 @@ def test_a_reference_reset_keeps_the_boxes_set_at_run_time() -> None:
     assert future.done() and future.exception() is None
     assert runner.pipeline is not old and tuple(runner.pipeline.boxes(name)) == tuple(boxes)
     assert gate.status == "INITIALISING"  # no OK left over from the old reference
+
+
+def test_a_stop_asked_during_the_build_never_starts_the_sensors() -> None:
+    session = LiveSession(config_from_dict({}), simulate="default", duration_s=3.0,
+                          in_process=True)
+    session.stop()  # e.g. SIGTERM while the pipeline warms up
+    with session:
+        started = time.monotonic()
+        report = session.run(30.0)
+        assert time.monotonic() - started < 5.0
+        assert session.emulators.emulator("horizontal").request_names() == []
+    assert report.outputs_sent == 0 and report.imu_samples == 0
