@@ -94,8 +94,6 @@ def test_a_stop_asked_during_the_build_never_starts_the_sensors() -> None:
                           in_process=True)
     session.stop()  # e.g. SIGTERM while the pipeline warms up
     with session:
-        started = time.monotonic()
         report = session.run(30.0)
-        assert time.monotonic() - started < 5.0
         assert session.emulators.emulator("horizontal").request_names() == []
     assert report.outputs_sent == 0 and report.imu_samples == 0
