@@ -33,10 +33,16 @@ def test_replay_source_plays_pauses_and_seeks_over_the_channel(tmp_path) -> None
 
         paused = session.command("replay", action="pause")
         assert paused["paused"] is True
-        time.sleep(0.3)  # what was on its way has left
+
+        def quiet_for(seconds: float) -> bool:
+            before = len(outputs)
+            time.sleep(seconds)
+            return len(outputs) == before
+
+        # What was on its way (a loaded machine queues a backlog) leaves, then nothing.
+        assert wait_for(lambda: quiet_for(0.5), 20.0, step=0.0), "outputs never stopped"
         n = len(outputs)
-        time.sleep(0.5)
-        assert len(outputs) == n  # paused: no samples, no poses
+        assert quiet_for(1.0)  # paused: no samples, no poses
         sought = session.command("replay", action="seek", t=5.0)
         assert sought["t"] == pytest.approx(5.0)
         played = session.command("replay", action="play", speed=2.0)
