@@ -13,7 +13,9 @@ z up), ZYX Euler angles. Keys::
      "covariance": [[..6..] x 6],                 # of (x, y, z, roll, pitch, yaw) in SI:
                                                   # m², m·rad, rad² (not degrees)
      "axes": {"x": {"status": "OK", "measured": true}, ..., "z": {"status": "DEGRADED",
-              "measured": false}, ...}}           # per axis (x, y, z, roll, pitch, yaw)
+              "measured": false}, ...},           # per axis (x, y, z, roll, pitch, yaw)
+     "output_enabled": true}                      # the console's output gate; false: do
+                                                  # not use (always true for `lru run`)
 
 ``status`` is the pose's, judged on its measured axes; ``axes`` gives each axis its own: an
 axis no sensor measures lately (e.g. heave when the vertical scanner sees nothing
@@ -49,7 +51,7 @@ def _finite(value: float) -> float | None:
     return v if math.isfinite(v) else None
 
 
-def json_state(pose: Pose, seq: int) -> dict[str, Any]:
+def json_state(pose: Pose, seq: int, *, output_enabled: bool = True) -> dict[str, Any]:
     """The state object (see module docstring) as a dict."""
     roll, pitch, yaw = np.rad2deg(pose.rpy)
     wx, wy, wz = np.rad2deg(pose.angular_rate)
@@ -76,12 +78,14 @@ def json_state(pose: Pose, seq: int) -> dict[str, Any]:
             name: {"status": status.value, "measured": measured}
             for name, (status, measured) in pose.axes().items()
         },
+        "output_enabled": bool(output_enabled),
     }
 
 
-def encode_json_state(pose: Pose, seq: int) -> bytes:
+def encode_json_state(pose: Pose, seq: int, *, output_enabled: bool = True) -> bytes:
     """Compact UTF-8 JSON of :func:`json_state`."""
-    return json.dumps(json_state(pose, seq), separators=(",", ":"), allow_nan=False).encode()
+    return json.dumps(json_state(pose, seq, output_enabled=output_enabled),
+                      separators=(",", ":"), allow_nan=False).encode()
 
 
 def decode_json_state(data: bytes | str) -> tuple[int, Pose]:
