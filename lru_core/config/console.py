@@ -7,7 +7,7 @@ real-time side needs (the output gate) are read there from the same validated co
 
 from __future__ import annotations
 
-from pydantic import Field
+from pydantic import Field, field_validator
 
 from ._base import StrictModel
 
@@ -23,12 +23,30 @@ class ConsoleAuthConfig(StrictModel):
         ),
     )
     session_ttl_s: float = Field(
-        12 * 3600.0, gt=60.0, le=7 * 86_400.0,
+        12 * 3600.0, gt=0.0, le=7 * 86_400.0,
         description="Lifetime of a browser login cookie, s.",
     )
     login_attempts_per_minute: int = Field(
         5, ge=1, le=1000, description="Failed logins per client address and minute before 429."
     )
+    allowed_origins: tuple[str, ...] = Field(
+        (),
+        description=(
+            "Extra browser origins (scheme://host[:port]) allowed to change state and open "
+            "WebSockets, besides the console's own. Requests without an Origin header (the "
+            "gangway control, scripts) are not browser requests and are not checked."
+        ),
+    )
+
+    @field_validator("allowed_origins")
+    @classmethod
+    def _origins_have_a_scheme(cls, value: tuple[str, ...]) -> tuple[str, ...]:
+        for origin in value:
+            if not origin.startswith(("http://", "https://")) or origin.endswith("/"):
+                raise ValueError(
+                    f"{origin!r} is not an origin: write scheme://host[:port], no trailing /"
+                )
+        return value
 
 
 class ConsoleOutputConfig(StrictModel):
@@ -53,6 +71,17 @@ class ConsoleSceneConfig(StrictModel):
     )
 
 
+class ConsoleStreamConfig(StrictModel):
+    """The WebSocket ``/api/v1/stream``: one latest-only slot per client."""
+
+    max_clients: int = Field(
+        64, ge=1, le=1000, description="WebSocket clients at once; more are refused (1013)."
+    )
+    status_rate_hz: float = Field(
+        1.0, gt=0.0, le=10.0, description="Rate of the status channel's frames, Hz."
+    )
+
+
 class ConsoleConfig(StrictModel):
     """Settings of ``lru console``."""
 
@@ -71,9 +100,14 @@ class ConsoleConfig(StrictModel):
     min_free_gb: float = Field(
         1.0, ge=0.0, description="A recording does not start, and stops, below this free space."
     )
+    disk_check_s: float = Field(
+        2.0, gt=0.0, le=60.0,
+        description="Interval of the free-space check while a recording runs, s.",
+    )
     max_body_bytes: int = Field(
         65_536, ge=1024, description="Requests with a larger body are refused with 413."
     )
     auth: ConsoleAuthConfig = ConsoleAuthConfig()
     output: ConsoleOutputConfig = ConsoleOutputConfig()
     scene: ConsoleSceneConfig = ConsoleSceneConfig()
+    stream: ConsoleStreamConfig = ConsoleStreamConfig()
