@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+from importlib.metadata import entry_points
 
 # One line per subcommand module under lru_core/commands/.
 COMMAND_MODULES = [
@@ -20,6 +21,10 @@ COMMAND_MODULES = [
     "run",
 ]
 
+ENTRY_POINT_GROUP = "lru.commands"
+"""Subcommands other packages of the project add (``lru console`` from ``backend``): an entry
+point names a module with the same four names, so lru_core never imports it by name."""
+
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
@@ -27,8 +32,9 @@ def build_parser() -> argparse.ArgumentParser:
         description="LiDAR Reference Unit: vessel motion relative to an offshore target.",
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for module_name in COMMAND_MODULES:
-        module = importlib.import_module(f"lru_core.commands.{module_name}")
+    modules = [importlib.import_module(f"lru_core.commands.{m}") for m in COMMAND_MODULES]
+    modules += [ep.load() for ep in entry_points(group=ENTRY_POINT_GROUP)]
+    for module in modules:
         p = sub.add_parser(module.NAME, help=module.HELP, description=module.HELP)
         module.add_arguments(p)
         p.set_defaults(_run=module.run)

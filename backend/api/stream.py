@@ -1,0 +1,266 @@
+"""WebSocket fan-out of ``/api/v1/stream``: one latest-only slot per client and channel.
+
+The session calls :meth:`StreamHub.on_channel` on its channel reader thread for every output
+(100 Hz), status, scene frame and event. That thread must not wait for anything, so it only
+hands the payload to the event loop (one ``call_soon_threadsafe`` per payload, not per
+client). There each client's slot for that channel is overwritten and the client's sender
+task woken. A client that reads slowly is still awaiting its previous ``send`` when newer
+frames arrive; they replace each other in its slot (counted as dropped), so it gets the
+latest frame next and never holds up anyone else. The real-time process never sees any of it.
+
+A frame is encoded to JSON once, by the first client that sends it, and shared.
+
+Frames (``type``): ``lru.state`` (channel ``pose``, the JSON telegram's object plus
+``output_enabled`` and ``t_arrival_monotonic``), ``lru.status`` (``status``),
+``lru.scans`` and ``lru.detections`` (``scans``, ``detections``; at the scene rate) and
+``lru.event`` (``events``).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import logging
+import math
+import time
+from collections import deque
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+log = logging.getLogger(__name__)
+
+CHANNELS = ("pose", "status", "scans", "detections", "events")
+DEFAULT_CHANNELS = ("pose",)
+_LATENCY_WINDOW = 20_000
+
+
+def _json_default(value: Any) -> Any:
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(f"{type(value).__name__} is not JSON serialisable")
+
+
+def _clean(value: Any) -> Any:
+    """Non-finite floats become null, as in the JSON telegram."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _clean(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_clean(v) for v in value]
+    return value
+
+
+class Frame:
+    """One message for every subscribed client; encoded once, on first use."""
+
+    __slots__ = ("channel", "payload", "t_arrival", "_text")
+
+    def __init__(self, channel: str, payload: dict[str, Any], t_arrival: float | None = None):
+        self.channel = channel
+        self.payload = payload
+        self.t_arrival = t_arrival
+        self._text: str | None = None
+
+    def text(self) -> str:
+        if self._text is None:
+            try:
+                self._text = json.dumps(self.payload, separators=(",", ":"), allow_nan=False,
+                                        default=_json_default)
+            except ValueError:
+                self._text = json.dumps(_clean(self.payload), separators=(",", ":"),
+                                        default=_json_default)
+        return self._text
+
+
+def _scans_frame(scene: Any) -> dict[str, Any]:
+    return {
+        "type": "lru.scans", "t": scene.t,
+        "scanners": {
+            name: {"t": s.t, "points_l": np.round(s.points_l, 3),
+                   "point_class": s.point_class, "kept": s.kept, "dropped": s.dropped}
+            for name, s in scene.scanners.items()
+        },
+    }
+
+
+def _detections_frame(scene: Any) -> dict[str, Any]:
+    return {
+        "type": "lru.detections", "t": scene.t,
+        "scanners": {name: {"t": s.t, "lines_l": s.lines_l, "arcs_l": s.arcs_l}
+                     for name, s in scene.scanners.items()},
+        "map_lines_l": scene.map_lines_l, "map_arcs_l": scene.map_arcs_l,
+        "boxes": scene.boxes,
+    }
+
+
+class StreamClient:
+    """One WebSocket: its channels, its decimation and its latest-only slots."""
+
+    def __init__(self, hub: "StreamHub", channels: frozenset[str], rate_hz: float | None,
+                 send: Callable[[str], Any]) -> None:
+        self.hub = hub
+        self.channels = channels
+        self.min_interval_s = 1.0 / rate_hz if rate_hz else 0.0
+        self._send = send
+        self._slots: dict[str, Frame] = {}
+        self._wake = asyncio.Event()
+        self._last_pose_t: float | None = None
+        self.sent = 0
+        self.dropped = 0
+
+    def offer(self, frame: Frame) -> None:
+        if frame.channel not in self.channels:
+            return
+        if frame.channel == "pose" and self.min_interval_s:
+            t = frame.payload.get("t")
+            # Decimate on the pose's own clock; half an output period of slack keeps a
+            # 100 Hz stream asked for at 50 Hz from skipping to 33 Hz on jitter.
+            if (t is not None and self._last_pose_t is not None
+                    and t - self._last_pose_t < self.min_interval_s - 0.005):
+                return
+            if t is not None:
+                self._last_pose_t = t
+        if frame.channel in self._slots:
+            self.dropped += 1
+        self._slots[frame.channel] = frame
+        self._wake.set()
+
+    async def run(self) -> None:
+        """Send frames as they come, latest per channel, until the socket fails."""
+        while True:
+            await self._wake.wait()
+            self._wake.clear()
+            while self._slots:
+                # Status and events first: small, and a slow client should see them.
+                channel = next((c for c in ("status", "events", "pose", "detections", "scans")
+                                if c in self._slots))
+                frame = self._slots.pop(channel)
+                await self._send(frame.text())
+                self.sent += 1
+                if frame.t_arrival is not None:
+                    self.hub.latencies.append(time.monotonic() - frame.t_arrival)
+
+
+class StreamHub:
+    """All stream clients of one app; fed from the session's channel reader thread."""
+
+    def __init__(self, *, max_clients: int, status_rate_hz: float,
+                 status: Callable[[], dict[str, Any]]) -> None:
+        self.max_clients = max_clients
+        self.status_period_s = 1.0 / status_rate_hz
+        self._status = status
+        self.clients: set[StreamClient] = set()
+        self.latencies: deque[float] = deque(maxlen=_LATENCY_WINDOW)
+        self.frames_sent_closed = 0
+        self.frames_dropped_closed = 0
+        self._loop: asyncio.AbstractEventLoop | None = None
+        self._status_task: asyncio.Task | None = None
+
+    # lifecycle ----------------------------------------------------------------------------
+    def start(self, loop: asyncio.AbstractEventLoop) -> None:
+        self._loop = loop
+        self._status_task = loop.create_task(self._status_loop())
+
+    async def stop(self) -> None:
+        self._loop = None
+        if self._status_task is not None:
+            self._status_task.cancel()
+            await asyncio.gather(self._status_task, return_exceptions=True)
+
+    # feeding (any thread) ------------------------------------------------------------------
+    def on_channel(self, kind: str, payload: Any) -> None:
+        """Session listener (channel reader thread): hand over to the loop, nothing else."""
+        loop = self._loop
+        if loop is None or not self.clients:
+            return
+        try:
+            loop.call_soon_threadsafe(self._publish, kind, payload)
+        except RuntimeError:  # loop closed during shutdown
+            pass
+
+    def on_event(self, event: Any) -> None:
+        """Event log subscriber (any thread)."""
+        loop = self._loop
+        if loop is not None and self.clients:
+            try:
+                loop.call_soon_threadsafe(self._publish, "event", event.as_dict())
+            except RuntimeError:
+                pass
+
+    # on the loop ---------------------------------------------------------------------------
+    def _publish(self, kind: str, payload: Any) -> None:
+        if kind == "output":
+            frames = [Frame("pose", payload, payload.get("t_arrival_monotonic"))]
+        elif kind == "scene":
+            if not any(c.channels & {"scans", "detections"} for c in self.clients):
+                return
+            t_arrival = None
+            frames = [_LazyFrame("scans", _scans_frame, payload, t_arrival),
+                      _LazyFrame("detections", _detections_frame, payload, t_arrival)]
+        elif kind == "event":
+            frames = [Frame("events", {"type": "lru.event", **payload})]
+        else:
+            return  # status frames come from _status_loop at their own rate
+        for client in list(self.clients):
+            for frame in frames:
+                client.offer(frame)
+
+    async def _status_loop(self) -> None:
+        while True:
+            await asyncio.sleep(self.status_period_s)
+            if not any("status" in c.channels for c in self.clients):
+                continue
+            try:
+                status = self._status()
+            except Exception:
+                log.exception("status for the stream failed")
+                continue
+            frame = Frame("status", {"type": "lru.status", **status})
+            for client in list(self.clients):
+                client.offer(frame)
+
+    # clients ------------------------------------------------------------------------------
+    def full(self) -> bool:
+        return len(self.clients) >= self.max_clients
+
+    def add(self, client: StreamClient) -> None:
+        self.clients.add(client)
+
+    def remove(self, client: StreamClient) -> None:
+        if client in self.clients:
+            self.clients.discard(client)
+            self.frames_sent_closed += client.sent
+            self.frames_dropped_closed += client.dropped
+
+    def stats(self) -> dict[str, Any]:
+        lat = np.asarray(self.latencies, dtype=float)
+        p50, p99 = (np.percentile(lat, [50, 99]) * 1e3).tolist() if lat.size else (None, None)
+        return {
+            "clients": len(self.clients),
+            "frames_sent": self.frames_sent_closed + sum(c.sent for c in self.clients),
+            "frames_dropped": self.frames_dropped_closed + sum(c.dropped for c in self.clients),
+            "latency_p50_ms": p50,
+            "latency_p99_ms": p99,
+        }
+
+
+class _LazyFrame(Frame):
+    """A scene frame: built (numpy → lists) only if some client sends it."""
+
+    __slots__ = ("_build", "_scene")
+
+    def __init__(self, channel: str, build: Callable[[Any], dict], scene: Any,
+                 t_arrival: float | None) -> None:
+        super().__init__(channel, {}, t_arrival)
+        self._build = build
+        self._scene = scene
+
+    def text(self) -> str:
+        if self._text is None:
+            self.payload = self._build(self._scene)
+        return super().text()
