@@ -1,11 +1,18 @@
 """The audit and event log: every operator action and every real-time event, in one place.
 
-An operator action (boxes, gate, recording, note, landing point) is written to the state
-store with the actor's token name and, while a recording runs, into that recording's
-``events`` table through the session's ``event`` command. Events the real-time process emits
-itself (gate auto-off, status changes) arrive on the channel reader thread, which must not
-block: they are queued and stored by a worker thread. Subscribers (the WebSocket ``events``
-channel) get each stored event.
+Two sources, one log:
+
+* the real-time process emits an event for everything it does, commanded or not (gate
+  changes and auto-off, recording start and stop, box changes, reference resets, replay
+  control), with the actor the command named, and writes it to the active recording. Those
+  arrive on the channel reader thread, which must not block: they are queued and stored by a
+  worker thread. Routes that command these actions therefore log nothing themselves;
+* actions of the web layer (notes, the landing point, logins, deletions, link changes) are
+  stored here with the actor's token name and, with ``to_recording``, sent into the active
+  recording through the session's ``event`` command. That copy comes back on the channel
+  marked with ``console_event_id`` and is not stored twice.
+
+Subscribers (the WebSocket ``events`` channel) get each stored event.
 """
 
 from __future__ import annotations
@@ -37,12 +44,13 @@ class EventLog:
 
     def record(self, kind: str, message: str, *, actor: str | None, data: Any = None,
                to_recording: bool = True) -> EventRecord:
-        """An operator action: stored, published, and written to the active recording."""
+        """A web-layer action: stored, published, and written to the active recording."""
         event = self.store.add_event(kind, message, actor=actor, data=data)
         self._publish(event)
         if to_recording and self.session is not None:
             try:
-                self.session.command("event", kind=kind, message=message, actor=actor, data=data)
+                self.session.command("event", kind=kind, message=message, actor=actor,
+                                     data={**(data or {}), "console_event_id": event.id})
             except Exception as err:  # the action happened; a missing copy must not undo it
                 log.warning("event %s not written to the recording: %s", kind, err)
         return event
@@ -50,6 +58,9 @@ class EventLog:
     def from_realtime(self, payload: Any) -> None:
         """Channel listener for ``event`` payloads (reader thread: queue only)."""
         if isinstance(payload, dict):
+            data = payload.get("data")
+            if isinstance(data, dict) and "console_event_id" in data:
+                return  # our own event, stored already
             self._queue.put((str(payload.get("kind", "status")),
                              str(payload.get("message", "")),
                              payload.get("actor") or "realtime", payload.get("data")))

@@ -78,6 +78,18 @@ def _file_summary(path: Path) -> tuple[tuple[str, ...], float | None]:
     return scanners, (max(ends) - min(starts)) if starts and ends else None
 
 
+def _checkpoint(path: Path) -> None:
+    """Fold a dead writer's WAL into the file, so that a download holds everything."""
+    try:
+        db = sqlite3.connect(path, timeout=2.0)
+        try:
+            db.execute("PRAGMA wal_checkpoint(TRUNCATE)")
+        finally:
+            db.close()
+    except sqlite3.Error as err:
+        log.warning("cannot checkpoint %s: %s", path, err)
+
+
 class Recordings:
     """The recordings folder and its list."""
 
@@ -147,7 +159,8 @@ class Recordings:
             rec_id = self._new_id()
             path = self.folder / f"{rec_id}.sqlite"
             try:
-                self._command("recording_start", path=str(path.resolve()), name=name, note=note)
+                self._command("recording_start", path=str(path.resolve()), name=name, note=note,
+                              actor=actor)
             except Exception as err:
                 raise RecordingRefused(409, f"the real-time process refused: {err}") from None
             rec = RecordingRecord(id=rec_id, file=path.name, name=name, note=note,
@@ -155,24 +168,16 @@ class Recordings:
                                   actor=actor)
             self.store.add_recording(rec)
             self._started_at[rec_id] = time.monotonic()
-        self.events.record("recording", f"recording {rec_id} started"
-                           + (f" ({name})" if name else ""), actor=actor,
-                           data={"id": rec_id, "name": name, "note": note})
-        if note:
-            self.events.record("note", note, actor=actor, data={"recording": rec_id})
-        return self.info(rec)
+        return self.info(rec)  # the real-time process logged the start (with name and note)
 
     def stop(self, rec_id: str, *, actor: str | None, reason: str | None = None) -> RecordingInfo:
         with self._lock:
             rec = self.get(rec_id)
             if rec.status != "recording":
                 raise RecordingRefused(409, f"recording {rec_id} is not running ({rec.status})")
-            message = f"recording {rec_id} stopped" + (f": {reason}" if reason else "")
-            # Into the file while it is still open: the last operator action it holds.
-            self.events.record("recording", message, actor=actor, data={"id": rec_id})
             status = "complete"
-            try:
-                self._command("recording_stop")
+            try:  # the real-time process logs the stop, into the file too
+                self._command("recording_stop", actor=actor, reason=reason or "requested")
             except Exception as err:
                 log.warning("recording_stop: %s", err)
                 status = "interrupted"
@@ -189,10 +194,13 @@ class Recordings:
                 p.unlink(missing_ok=True)
             self.store.delete_recording(rec_id)
         self.events.record("recording", f"recording {rec_id} deleted", actor=actor,
-                           data={"id": rec_id})
+                           data={"id": rec_id}, to_recording=False)
 
     def _finish(self, rec: RecordingRecord, status: str) -> None:
-        scanners, duration = _file_summary(self.path_of(rec))
+        path = self.path_of(rec)
+        if status == "interrupted":
+            _checkpoint(path)
+        scanners, duration = _file_summary(path)
         self.store.finish_recording(rec.id, status, scanners=scanners, duration_s=duration)
         self._started_at.pop(rec.id, None)
 

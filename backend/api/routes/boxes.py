@@ -3,7 +3,7 @@
 A change is validated (ScanBox: finite, ordered, 0.3 to 80 m, at most 16, one include at
 least), sent to the real-time process (applied atomically at that scanner's next scan),
 stored in console.sqlite (restored at every start of the real-time process) and logged as an
-event (into the active recording too)."""
+event by the real-time process (into the active recording too)."""
 
 from __future__ import annotations
 
@@ -61,12 +61,8 @@ def put_boxes(body: BoxesIn, who: OperatorDep, ctx: ContextDep) -> Any:
         raise HTTPException(503, "the console is starting")
     boxes = [b.model_dump(mode="json") for b in body.boxes]
     try:
-        ctx.session.command("boxes", scanner=body.scanner, boxes=boxes)
+        ctx.session.command("boxes", scanner=body.scanner, boxes=boxes, actor=who.actor)
     except CommandError as err:
         raise HTTPException(409, f"boxes of {body.scanner} not applied: {err}") from None
-    ctx.store.set_boxes(body.scanner, boxes, actor=who.actor)
-    n_in = sum(b["kind"] == "include" for b in boxes)
-    ctx.events.record("boxes", f"{body.scanner}: {len(boxes)} boxes ({n_in} include, "
-                      f"{len(boxes) - n_in} exclude)", actor=who.actor,
-                      data={"scanner": body.scanner, "boxes": boxes})
+    ctx.store.set_boxes(body.scanner, boxes, actor=who.actor)  # the RT process logged it
     return {"scanners": current_boxes(ctx)}

@@ -19,7 +19,7 @@ def set_output(body: OutputIn, who: ControlDep, session: SessionDep,
                ctx: ContextDep) -> OutputOut:
     word = "on" if body.enabled else "off"
     try:
-        session.command("output", enabled=body.enabled)
+        session.command("output", enabled=body.enabled, actor=who.actor)
     except CommandError as err:
         ctx.events.record("gate", f"output gate {word} refused: {err}", actor=who.actor,
                           data={"enabled": body.enabled, "refused": str(err)},

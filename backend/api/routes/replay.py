@@ -22,11 +22,8 @@ def control_replay(body: ReplayIn, who: OperatorDep, session: SessionDep,
         raise HTTPException(409, f"the console runs a {kind} source; replay control needs "
                             "lru console --replay REC.sqlite")
     try:
-        result = session.command("replay", action=body.action, t=body.t, speed=body.speed)
+        result = session.command("replay", action=body.action, t=body.t, speed=body.speed,
+                                 actor=who.actor)
     except CommandError as err:
         raise HTTPException(409, f"replay {body.action} refused: {err}") from None
-    ctx.events.record("replay", f"replay {body.action}"
-                      + (f" to t={body.t:g} s" if body.t is not None else "")
-                      + (f" at {body.speed:g}x" if body.speed is not None else ""),
-                      actor=who.actor, data=body.model_dump(), to_recording=False)
     return {"ok": True, **(result or {})}
