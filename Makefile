@@ -20,7 +20,7 @@ browser:
 	@test -x /usr/bin/chromium || (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium)
 
 run: $(STAMP)
-	$(BIN)/lru run --simulate default
+	$(BIN)/lru console --simulate default
 
 test: $(STAMP) browser
 	$(BIN)/python -m pytest -n 2 -q
