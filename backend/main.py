@@ -3,8 +3,8 @@
 The lifespan owns the :class:`~backend.core.session.ConsoleSession` (which attaches to, or
 spawns, the real-time process), the stream hub, the 3-D scene (if ``backend.scene`` provides
 ``start_scene``) and a watch task: it restores the stored boxes into every new real-time
-process, marks a recording interrupted when its writer went away, and stops a recording
-when the disk fills up. Nothing here is on the telegram path: the real-time process sends
+process and closes the list entry of a recording whose writer stopped (the real-time process
+itself stops a recording on low disk space, so that works with this process dead too). Nothing here is on the telegram path: the real-time process sends
 telegrams whether this process is slow, busy or dead.
 """
 
@@ -78,11 +78,8 @@ def _restore_boxes(ctx: ConsoleContext) -> None:
 
 async def _watch(ctx: ConsoleContext) -> None:
     """Restore boxes into each new real-time process; keep the recordings list honest."""
-    cfg = ctx.settings.config.console
     last_pid: int | None = None
     last_link: str | None = None
-    next_disk_check = 0.0
-    loop = asyncio.get_running_loop()
     while True:
         await asyncio.sleep(WATCH_PERIOD_S)
         session = ctx.session
@@ -101,9 +98,6 @@ async def _watch(ctx: ConsoleContext) -> None:
                 await run_in_threadpool(_restore_boxes, ctx)
                 last_pid = pid
             await run_in_threadpool(ctx.recordings.reconcile, status)
-            if loop.time() >= next_disk_check:
-                next_disk_check = loop.time() + cfg.disk_check_s
-                await run_in_threadpool(ctx.recordings.check_space)
         except asyncio.CancelledError:
             raise
         except Exception:

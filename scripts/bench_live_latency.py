@@ -22,10 +22,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import multiprocessing as mp
 import os
-import socket
-import struct
 import sys
 import time
 from pathlib import Path
@@ -33,46 +30,9 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-
-_SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35)  # Linux value; Python lacks the name
-_SCM_TIMESTAMPNS = _SO_TIMESTAMPNS
-
-
-def _receiver(port_out: "mp.connection.Connection", stop: "mp.synchronize.Event") -> None:
-    """Collects datagrams with the kernel's receive timestamp (SO_TIMESTAMPNS), so that the
-    receiver's own scheduling delays do not count as output jitter."""
-    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 22)
-    kernel_stamps = True
-    try:
-        sock.setsockopt(socket.SOL_SOCKET, _SO_TIMESTAMPNS, 1)
-    except OSError:
-        kernel_stamps = False
-    sock.bind(("127.0.0.1", 0))
-    sock.settimeout(0.2)
-    port_out.send(sock.getsockname()[1])
-    got: list[tuple[float, bytes]] = []
-    while not stop.is_set():
-        try:
-            data, ancillary, _flags, _addr = sock.recvmsg(65536, 64)
-        except TimeoutError:
-            continue
-        t = time.monotonic()
-        for level, kind, payload in ancillary:
-            if kernel_stamps and level == socket.SOL_SOCKET and kind == _SCM_TIMESTAMPNS:
-                sec, nsec = struct.unpack("qq", payload[:16])
-                # CLOCK_REALTIME from the kernel; map onto monotonic via the current offset
-                t = sec + nsec * 1e-9 - (time.time() - time.monotonic())
-        got.append((t, data))
-    port_out.send(got)
-
-
-def _percentiles(values_s: np.ndarray) -> str:
-    if values_s.size == 0:
-        return "n/a (no samples)"
-    p50, p99 = np.percentile(values_s, [50, 99]) * 1e3
-    return f"p50 {p50:6.3f} ms  p99 {p99:6.3f} ms  max {values_s.max() * 1e3:7.3f} ms  (n={values_s.size})"
+from live_measure import TelegramReceiver, percentiles as _percentiles, single_period_jitter  # noqa: E402
 
 
 def main() -> int:
@@ -92,12 +52,7 @@ def main() -> int:
     from lru_core.live.app import run_live
     from lru_core.types import ImuSample
 
-    ctx = mp.get_context("spawn")
-    parent, child = ctx.Pipe()
-    stop = ctx.Event()
-    rx = ctx.Process(target=_receiver, args=(child, stop), daemon=True)
-    rx.start()
-    port = parent.recv()
+    receiver = TelegramReceiver()
 
     imu_events: list[tuple[float, float]] = []  # (datagram arrival, telegram sent), s
     sent_kinds: list[bool] = []  # per sent pose in send order (= JSON seq order): IMU cadence?
@@ -119,15 +74,13 @@ def main() -> int:
         load_config(args.config),
         simulate=args.scenario,
         duration_s=args.duration,
-        targets=[f"json@127.0.0.1:{port}"],
+        targets=[receiver.target],
         in_process=args.in_process,
         status_stream=sys.stderr if args.status else None,
         keep_latencies=True,
         on_ready=on_ready,
     )
-    stop.set()
-    received = parent.recv()
-    rx.join(5.0)
+    received = receiver.stop()
 
     # (a) scan latency, after the warm-up
     lat = np.asarray(report.scan_latency_s)
@@ -158,6 +111,8 @@ def main() -> int:
     # Sample gaps the IMU itself had (two periods) are not output jitter.
     nominal = np.round(np.diff(np.asarray(pose_t)) / 0.010)
     jitter_one = np.abs(intervals[nominal == 1] - 0.010) if intervals.size else intervals
+    # Every telegram, by pose time only (what bench_console.py compares with the console).
+    jitter_all = single_period_jitter(received, t_from=t_start + args.warmup)
 
     ev = np.asarray(imu_events)
     ev = ev[ev[:, 0] - t_start >= args.warmup] if ev.size else ev.reshape(0, 2)
@@ -172,6 +127,7 @@ def main() -> int:
     print(f"  (a) scan arrival -> pose telegram sent : {_percentiles(lat)}   target p99 <= 5 ms")
     print(f"  (b) 100 Hz output jitter |dt-10ms|    : {_percentiles(jitter)}   target p99 <= 2 ms")
     print(f"      same, single-period intervals     : {_percentiles(jitter_one)}")
+    print(f"      all telegrams, single-period      : {_percentiles(jitter_all)}")
     print(f"      input: IMU datagram arrival jitter: {_percentiles(input_jitter)}")
     print(f"      IMU arrival -> telegram sent      : {_percentiles(imu_delay)}")
     if stages:

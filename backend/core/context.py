@@ -48,10 +48,7 @@ class ConsoleContext:
 
     def default_boxes(self, scanner: str) -> list[dict[str, Any]]:
         """The config's boxes for a scanner (its own list, else the common one)."""
-        pre = self.settings.config.pipeline.preprocess
-        per = getattr(pre, "scanners", None) or {}
-        own = per.get(scanner) if isinstance(per, dict) else None
-        boxes = getattr(own, "boxes", None) or getattr(pre, "boxes", None) or []
+        boxes = self.settings.config.pipeline.preprocess.boxes_for(scanner)
         return [b.model_dump(mode="json") for b in boxes]
 
     def status(self) -> dict[str, Any]:

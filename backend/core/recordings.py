@@ -6,9 +6,9 @@ A client never names a path: an id is the UTC start time (``20261217T124400Z``, 
 clash), checked against :data:`backend.models.RECORDING_ID_PATTERN` and looked up in the
 store, and the file is ``<recordings_dir>/<id>.sqlite``.
 
-Status: ``recording`` while the real-time process writes it, ``complete`` after a stop,
-``interrupted`` when the writer went away without one (the real-time process died, or a
-console restarted and found it no longer recording). An interrupted file stays readable up
+Status: ``recording`` while the real-time process writes it, ``complete`` after a stop
+(asked for, or the real-time process's own on low disk space), ``interrupted`` when the
+writer went away without one (the real-time process died). An interrupted file stays readable up
 to its last commit (the writer commits twice a second, WAL).
 """
 
@@ -206,8 +206,10 @@ class Recordings:
 
     # watching -----------------------------------------------------------------------------
     def reconcile(self, rt_status: dict[str, Any] | None) -> None:
-        """Mark a recording interrupted when the real-time process no longer writes it
-        (called with each fresh status while attached)."""
+        """Close the entry of a recording the real-time process no longer writes (called
+        with each fresh status while attached): ``complete`` when it closed the file (it
+        stops by itself on low disk space), ``interrupted`` when the writer died (its WAL
+        is still there: SQLite removes it on a clean close)."""
         if rt_status is None:
             return
         active_path = rt_status.get("recording")
@@ -219,20 +221,9 @@ class Recordings:
             started = self._started_at.get(rec.id)
             if started is not None and time.monotonic() - started < START_GRACE_S:
                 return
-            self._finish(rec, "interrupted")
-        self.events.record("recording", f"recording {rec.id} interrupted: the real-time "
-                           "process stopped writing it", actor=None, data={"id": rec.id},
-                           to_recording=False)
-
-    def check_space(self) -> None:
-        """Stop the active recording, with an event, when the free space falls too low."""
-        rec = self.active()
-        if rec is None:
-            return
-        free = self.free_gb()
-        if free < self.min_free_gb:
-            try:
-                self.stop(rec.id, actor=None, reason=f"low disk space ({free:.2f} GB free, "
-                          f"console.min_free_gb {self.min_free_gb:g} GB)")
-            except RecordingRefused:
-                pass
+            clean = not Path(f"{self.path_of(rec)}-wal").exists()
+            self._finish(rec, "complete" if clean else "interrupted")
+        if not clean:
+            self.events.record("recording", f"recording {rec.id} interrupted: the real-time "
+                               "process stopped writing it", actor=None, data={"id": rec.id},
+                               to_recording=False)

@@ -100,10 +100,6 @@ class ConsoleConfig(StrictModel):
     min_free_gb: float = Field(
         1.0, ge=0.0, description="A recording does not start, and stops, below this free space."
     )
-    disk_check_s: float = Field(
-        2.0, gt=0.0, le=60.0,
-        description="Interval of the free-space check while a recording runs, s.",
-    )
     max_body_bytes: int = Field(
         65_536, ge=1024, description="Requests with a larger body are refused with 413."
     )
