@@ -58,7 +58,7 @@ class StreamStats(BaseModel):
 
 
 class Status(_Response):
-    status: str | None = Field(description="Pose status of the last output.")
+    status: str | None = Field(None, description="Pose status of the last output.")
     sensors: dict[str, SensorStatus] = Field(default_factory=dict)
     contamination: Any = Field(None, description="Window contamination per scanner.")
     reconnects: Any = Field(None, description="Sensor reconnections since start.")

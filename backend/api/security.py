@@ -22,12 +22,11 @@ async def _send_json(send: Send, status: int, detail: str) -> None:
     await send({"type": "http.response.body", "body": body})
 
 
-class _BodyTooLarge(Exception):
-    pass
-
-
 class BodyLimitMiddleware:
-    """Refuse request bodies over ``max_bytes`` with 413, by Content-Length or as they stream."""
+    """Refuse request bodies over ``max_bytes`` with 413, by Content-Length or as they stream.
+
+    A chunked body that grows too large is answered with 413 at once; the app then sees the
+    client disconnect, and whatever it still sends is dropped."""
 
     def __init__(self, app: ASGIApp, *, max_bytes: int) -> None:
         self.app = app
@@ -46,27 +45,34 @@ class BodyLimitMiddleware:
             await _send_json(send, 413, f"request body over {self.max_bytes} bytes")
             return
         received = 0
-        started = False
+        started = refused = False
 
         async def limited_receive() -> Message:
-            nonlocal received
+            nonlocal received, refused
+            if refused:
+                return {"type": "http.disconnect"}
             message = await receive()
             if message["type"] == "http.request":
                 received += len(message.get("body", b""))
                 if received > self.max_bytes:
-                    raise _BodyTooLarge
+                    refused = True
+                    if not started:
+                        await _send_json(send, 413, f"request body over {self.max_bytes} bytes")
+                    return {"type": "http.disconnect"}
             return message
 
         async def tracking_send(message: Message) -> None:
             nonlocal started
+            if refused:
+                return
             started = started or message["type"] == "http.response.start"
             await send(message)
 
         try:
             await self.app(scope, limited_receive, tracking_send)
-        except _BodyTooLarge:
-            if not started:
-                await _send_json(send, 413, f"request body over {self.max_bytes} bytes")
+        except Exception:
+            if not refused:
+                raise
 
 
 def _origin_of(scope: Scope) -> str | None:

@@ -8,11 +8,14 @@ task woken. A client that reads slowly is still awaiting its previous ``send`` w
 frames arrive; they replace each other in its slot (counted as dropped), so it gets the
 latest frame next and never holds up anyone else. The real-time process never sees any of it.
 
-A frame is encoded to JSON once, by the first client that sends it, and shared.
+A frame is encoded to JSON once, by the first client that sends it, and shared; scene frames
+(thousands of points) are built and encoded in a worker thread, off the event loop.
 
 Frames (``type``): ``lru.state`` (channel ``pose``, the JSON telegram's object plus
 ``output_enabled`` and ``t_arrival_monotonic``), ``lru.status`` (``status``),
-``lru.scans`` and ``lru.detections`` (``scans``, ``detections``; at the scene rate) and
+``lru.scans`` (``scans``: points in L as integer millimetres, ``points_l_mm``, with their
+class 0 dropped / 1 kept / 2 landmark inlier) and ``lru.detections`` (``detections``: line
+segments and arcs in L, m, and the landmark map), both at the scene rate, and
 ``lru.event`` (``events``).
 """
 
@@ -22,8 +25,10 @@ import asyncio
 import json
 import logging
 import math
+import threading
 import time
 from collections import deque
+from concurrent.futures import ThreadPoolExecutor
 from collections.abc import Callable
 from typing import Any
 
@@ -78,10 +83,13 @@ class Frame:
 
 
 def _scans_frame(scene: Any) -> dict[str, Any]:
+    # Millimetre integers: JSON of ints is ~6x faster to make than of rounded floats, and
+    # a 1,600-point frame is 10 ms of float formatting on this machine.
     return {
         "type": "lru.scans", "t": scene.t,
         "scanners": {
-            name: {"t": s.t, "points_l": np.round(s.points_l, 3),
+            name: {"t": s.t,
+                   "points_l_mm": np.rint(np.asarray(s.points_l) * 1000.0).astype(np.int32),
                    "point_class": s.point_class, "kept": s.kept, "dropped": s.dropped}
             for name, s in scene.scanners.items()
         },
@@ -160,6 +168,8 @@ class StreamHub:
         self.frames_dropped_closed = 0
         self._loop: asyncio.AbstractEventLoop | None = None
         self._status_task: asyncio.Task | None = None
+        self._scene_worker = ThreadPoolExecutor(1, thread_name_prefix="stream-scene")
+        self._scene_busy = threading.Lock()
 
     # lifecycle ----------------------------------------------------------------------------
     def start(self, loop: asyncio.AbstractEventLoop) -> None:
@@ -168,6 +178,7 @@ class StreamHub:
 
     async def stop(self) -> None:
         self._loop = None
+        self._scene_worker.shutdown(wait=False, cancel_futures=True)
         if self._status_task is not None:
             self._status_task.cancel()
             await asyncio.gather(self._status_task, return_exceptions=True)
@@ -177,6 +188,9 @@ class StreamHub:
         """Session listener (channel reader thread): hand over to the loop, nothing else."""
         loop = self._loop
         if loop is None or not self.clients:
+            return
+        if kind == "scene":
+            self._encode_scene_later(payload)
             return
         try:
             loop.call_soon_threadsafe(self._publish, kind, payload)
@@ -192,16 +206,36 @@ class StreamHub:
             except RuntimeError:
                 pass
 
+    def _encode_scene_later(self, scene: Any) -> None:
+        """Scene frames are large: build and encode them off the event loop, in one worker;
+        a scene that arrives while the previous one is still being encoded is skipped."""
+        if not any(c.channels & {"scans", "detections"} for c in list(self.clients)):
+            return
+        if self._scene_busy.locked():
+            return
+        self._scene_busy.acquire()
+        self._scene_worker.submit(self._encode_scene, scene)
+
+    def _encode_scene(self, scene: Any) -> None:
+        try:
+            frames = [Frame("scans", _scans_frame(scene)),
+                      Frame("detections", _detections_frame(scene))]
+            for frame in frames:
+                frame.text()
+            loop = self._loop
+            if loop is not None:
+                loop.call_soon_threadsafe(self._publish, "scene_frames", frames)
+        except Exception:
+            log.exception("scene frame for the stream failed")
+        finally:
+            self._scene_busy.release()
+
     # on the loop ---------------------------------------------------------------------------
     def _publish(self, kind: str, payload: Any) -> None:
         if kind == "output":
             frames = [Frame("pose", payload, payload.get("t_arrival_monotonic"))]
-        elif kind == "scene":
-            if not any(c.channels & {"scans", "detections"} for c in self.clients):
-                return
-            t_arrival = None
-            frames = [_LazyFrame("scans", _scans_frame, payload, t_arrival),
-                      _LazyFrame("detections", _detections_frame, payload, t_arrival)]
+        elif kind == "scene_frames":
+            frames = payload
         elif kind == "event":
             frames = [Frame("events", {"type": "lru.event", **payload})]
         else:
@@ -247,20 +281,3 @@ class StreamHub:
             "latency_p50_ms": p50,
             "latency_p99_ms": p99,
         }
-
-
-class _LazyFrame(Frame):
-    """A scene frame: built (numpy → lists) only if some client sends it."""
-
-    __slots__ = ("_build", "_scene")
-
-    def __init__(self, channel: str, build: Callable[[Any], dict], scene: Any,
-                 t_arrival: float | None) -> None:
-        super().__init__(channel, {}, t_arrival)
-        self._build = build
-        self._scene = scene
-
-    def text(self) -> str:
-        if self._text is None:
-            self.payload = self._build(self._scene)
-        return super().text()

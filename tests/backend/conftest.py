@@ -12,19 +12,12 @@
 
 from __future__ import annotations
 
-import json
-import os
-import signal
-import socket
-import subprocess
-import sys
-import threading
-import time
 from collections.abc import Iterator
-from pathlib import Path
 
-import httpx
 import pytest
+from console_helpers import (
+    Console, ConsoleServer, UdpTelegrams, end_process, wait_for, wait_attached, write_config,
+)
 from fastapi.testclient import TestClient
 
 from backend.core.auth import create_token
@@ -33,74 +26,6 @@ from backend.core.settings import ConsoleSettings
 from backend.core.state_store import StateStore
 from backend.main import create_app
 from lru_core.config import load_config
-
-REPO = Path(__file__).resolve().parents[2]
-LRU = str(Path(sys.executable).with_name("lru"))
-API = "/api/v1"
-ATTACH_TIMEOUT_S = 120.0  # a cold real-time process compiles its kernels first
-TEST_ORIGIN = "http://panel.vessel.lan:8000"
-
-
-def write_config(home: Path, extra: str = "") -> Path:
-    home.mkdir(parents=True, exist_ok=True)
-    path = home / "console.toml"
-    path.write_text(f"""
-[console]
-state_dir = "{home / 'state'}"
-recordings_dir = "{home / 'recordings'}"
-min_free_gb = 0.0
-
-[console.auth]
-session_ttl_s = 1.5
-login_attempts_per_minute = 3
-allowed_origins = ["{TEST_ORIGIN}"]
-{extra}
-""", encoding="utf-8")
-    return path
-
-
-def bearer(token: str) -> dict[str, str]:
-    return {"Authorization": f"Bearer {token}"}
-
-
-def wait_for(predicate, timeout_s: float, what: str, period_s: float = 0.1):
-    deadline = time.monotonic() + timeout_s
-    last = None
-    while time.monotonic() < deadline:
-        last = predicate()
-        if last:
-            return last
-        time.sleep(period_s)
-    raise AssertionError(f"timed out after {timeout_s:.0f} s waiting for {what} (last {last!r})")
-
-
-def wait_status_ok(get_status, timeout_s: float = ATTACH_TIMEOUT_S) -> dict:
-    """Until the real-time process is attached and its output is OK."""
-    def ok():
-        status = get_status()
-        return status if status.get("link") == "ATTACHED" and status.get("status") == "OK" \
-            else None
-    return wait_for(ok, timeout_s, "status OK on an attached real-time process")
-
-
-class Console:
-    def __init__(self, app, client: TestClient, tokens: dict[str, str], home: Path,
-                 config_path: Path) -> None:
-        self.app = app
-        self.client = client
-        self.tokens = tokens
-        self.home = home
-        self.config_path = config_path
-
-    @property
-    def ctx(self):
-        return self.app.state.console
-
-    def headers(self, role: str) -> dict[str, str]:
-        return bearer(self.tokens[role])
-
-    def status(self) -> dict:
-        return self.client.get(f"{API}/status", headers=self.headers("viewer")).json()
 
 
 @pytest.fixture(scope="session")
@@ -118,7 +43,7 @@ def console(tmp_path_factory) -> Iterator[Console]:
     app = create_app(settings)
     with TestClient(app) as client:
         c = Console(app, client, tokens, home, config_path)
-        wait_status_ok(c.status)
+        wait_attached(c.status)
         yield c
 
 
@@ -155,123 +80,6 @@ def attach_app(console):
         c.__exit__(None, None, None)
 
 
-# --- a real uvicorn subprocess -------------------------------------------------------------
-class UdpTelegrams:
-    """A JSON telegram target on 127.0.0.1 that records (monotonic receive time, seq)."""
-
-    def __init__(self) -> None:
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.bind(("127.0.0.1", 0))
-        self.sock.settimeout(0.2)
-        self.port = self.sock.getsockname()[1]
-        self.received: list[tuple[float, int]] = []
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, daemon=True)
-        self._thread.start()
-
-    def _run(self) -> None:
-        while not self._stop.is_set():
-            try:
-                data = self.sock.recv(65536)
-            except TimeoutError:
-                continue
-            except OSError:
-                return
-            try:
-                self.received.append((time.monotonic(), json.loads(data)["seq"]))
-            except (ValueError, KeyError):
-                pass
-
-    def count_between(self, t0: float, t1: float) -> int:
-        return sum(t0 <= t < t1 for t, _ in list(self.received))
-
-    def close(self) -> None:
-        self._stop.set()
-        self._thread.join(2.0)
-        self.sock.close()
-
-
-class ConsoleServer:
-    """``lru console`` in a subprocess on 127.0.0.1 (port chosen by the OS)."""
-
-    def __init__(self, config_path: Path, *args: str) -> None:
-        self.config_path = config_path
-        self.args = args
-        self.proc: subprocess.Popen | None = None
-        self.url = ""
-        self.rt_pids: set[int | None] = set()
-
-    def start(self, timeout_s: float = 30.0) -> "ConsoleServer":
-        self.log_path = self.config_path.with_name(f"console-{time.monotonic_ns()}.log")
-        self._log = open(self.log_path, "w")
-        self.proc = subprocess.Popen(
-            [LRU, "console", "--config", str(self.config_path), "--host", "127.0.0.1",
-             "--port", "0", *self.args],
-            stdout=subprocess.PIPE, stderr=self._log, text=True, cwd=REPO,
-            env={**os.environ, "PYTHONUNBUFFERED": "1"},
-        )
-        line = self.proc.stdout.readline()
-        if not line.startswith("LRU console: "):
-            self.proc.kill()
-            self.proc.wait(5.0)
-            raise AssertionError(f"lru console did not start: {line!r} "
-                                 f"{self.log_path.read_text()[-2000:]}")
-        self.url = line.split()[2].rstrip("/")
-        wait_for(lambda: self._health(), timeout_s, "GET /health")
-        return self
-
-    def _health(self) -> bool:
-        try:
-            return httpx.get(f"{self.url}{API}/health", timeout=1.0).status_code == 200
-        except httpx.HTTPError:
-            return False
-
-    def get(self, path: str, **kw) -> httpx.Response:
-        return httpx.get(f"{self.url}{API}{path}", timeout=5.0, **kw)
-
-    def status(self) -> dict:
-        try:
-            return self.get("/status").json()
-        except httpx.HTTPError:
-            return {}
-
-    @property
-    def ws_url(self) -> str:
-        return self.url.replace("http://", "ws://", 1) + API + "/stream"
-
-    def kill(self) -> None:
-        if self.proc is not None and self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGKILL)
-            self.proc.wait(10.0)
-
-    def stop(self) -> None:
-        if self.proc is not None and self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGINT)
-            try:
-                self.proc.wait(20.0)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait(5.0)
-
-
-def end_process(pid: int | None) -> None:
-    """End a real-time process a test left running (by the pid /status gave), if alive."""
-    if not pid:
-        return
-    try:
-        os.kill(pid, signal.SIGTERM)
-    except ProcessLookupError:
-        return
-    deadline = time.monotonic() + 10.0
-    while time.monotonic() < deadline:
-        try:
-            os.kill(pid, 0)
-        except ProcessLookupError:
-            return
-        time.sleep(0.1)
-    os.kill(pid, signal.SIGKILL)
-
-
 @pytest.fixture(scope="module")
 def server(tmp_path_factory) -> Iterator[tuple[ConsoleServer, UdpTelegrams]]:
     """A console subprocess on loopback (anonymous reads) with a UDP JSON telegram target."""
@@ -285,7 +93,7 @@ port = {telegrams.port}
 """)
     srv = ConsoleServer(config_path, "--simulate", "default").start()
     try:
-        srv.rt_pids.add(wait_status_ok(srv.status)["rt_pid"])
+        srv.rt_pids.add(wait_attached(srv.status)["rt_pid"])
         yield srv, telegrams
     finally:
         srv.rt_pids.add(srv.status().get("rt_pid"))

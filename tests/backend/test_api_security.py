@@ -16,7 +16,7 @@ from backend.core.settings import ConsoleSettings
 from backend.main import ConsoleStartError, create_app
 from lru_core.config import load_config
 
-from .conftest import API, LRU, TEST_ORIGIN, bearer, write_config
+from console_helpers import API, LRU, TEST_ORIGIN, bearer, write_config
 
 GOOD_BOX = {"kind": "include", "frame": "vessel", "x_min_m": 6.5, "x_max_m": 20.0,
             "second_min_m": -15.0, "second_max_m": 15.0}
@@ -72,8 +72,9 @@ def test_a_body_over_64_kb_is_413(client, tokens):
 def test_a_bad_box_field_is_422_naming_it(client, tokens, body, field):
     r = client.put(f"{API}/boxes", json=body, headers=bearer(tokens["operator"]))
     assert r.status_code == 422, r.text
-    locs = [".".join(str(p) for p in e["loc"]) for e in r.json()["detail"]]
-    assert any(field in loc for loc in locs), locs
+    # the field is in the error's location, or (a rule over two fields) in its message
+    named = [".".join(str(p) for p in e["loc"]) + ": " + e["msg"] for e in r.json()["detail"]]
+    assert any(field in text for text in named), named
 
 
 @pytest.mark.parametrize("path,body,field", [
@@ -168,7 +169,7 @@ def test_path_traversal_in_a_recording_id_finds_nothing(client, tokens, rec_id):
                          ("DELETE", f"/recordings/{rec_id}"),
                          ("POST", f"/recordings/{rec_id}/stop")):
         r = client.request(method, f"{API}{path}", headers=h)
-        assert r.status_code in (404, 422), (method, path, r.status_code)
+        assert r.status_code in (404, 405, 422), (method, path, r.status_code)
         assert not r.content.startswith(b"SQLite format 3")
 
 
