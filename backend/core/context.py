@@ -38,7 +38,10 @@ class ConsoleContext:
         if self.session is None:
             return names
         try:
-            names.update((self.session.status() or {}).get("points", {}) or {})
+            status = self.session.status() or {}
+            names.update(status.get("points", {}) or {})
+            names.update(name for name, sensor in (status.get("sensors") or {}).items()
+                         if isinstance(sensor, dict) and sensor.get("kind") == "scanner")
             scene = self.session.latest_scene()
             if scene is not None:
                 names.update(scene.scanners)
