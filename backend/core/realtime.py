@@ -96,7 +96,6 @@ class Publisher:
         self._next_map_copy: dict[str, float] = {}
         self._stop = threading.Event()
         self._latency: dict[str, LatencyStats] = {}
-        self._rates: dict[str, RateMeter] = {}
         self._out_rate = RateMeter()
         self.outputs_published = 0
         self.started_utc = utc_now()
@@ -192,9 +191,7 @@ class Publisher:
         stats = self._latency.get(name)
         if stats is None:
             stats = self._latency[name] = LatencyStats(2000)
-            self._rates[name] = RateMeter()
         stats.add(sent_t - arrival.arrival_t)
-        self._rates[name].tick(sent_t)
         self._out_rate.tick(sent_t)
         self.outputs_published += 1
         self._last_state = state
@@ -462,8 +459,11 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.WARNING,
                         format="%(asctime)s %(levelname)s %(name)s: %(message)s")
     from lru_core.config import ConfigError, load_config
+    from lru_core.live.emulated import EmulatorError
     from lru_core.live.gate import OutputGate
-    from lru_core.live.session import LiveSession
+    from lru_core.live.session import LiveSession, LiveSetupError
+    from lru_core.recording import RecordingError
+    from lru_core.sim import ScenarioError
 
     state_dir = Path(args.state_dir)
     state_dir.mkdir(parents=True, exist_ok=True)
@@ -510,6 +510,9 @@ def main(argv: list[str] | None = None) -> int:
                 session.run(None)
             finally:
                 publisher.close()
+    except (LiveSetupError, EmulatorError, RecordingError, ScenarioError, OSError) as err:
+        print(f"realtime: cannot start: {err}", file=sys.stderr, flush=True)
+        return 2
     except Exception as err:  # noqa: BLE001 - logged with the reason, the supervisor restarts
         log.exception("real-time process failed: %s", err)
         return 1

@@ -93,6 +93,8 @@ class Supervisor:
         self.restarts = 0
         """Spawns after the first (a real-time process died and was replaced)."""
         self.attaches = 0
+        self.last_exit_code: int | None = None
+        """Exit code of the last real-time process we spawned that ended (None: none did)."""
         self.client: ChannelClient | None = None
         self._closed = threading.Event()
         self._stop = threading.Event()
@@ -114,18 +116,19 @@ class Supervisor:
         if self._thread.is_alive() and self._thread is not threading.current_thread():
             self._thread.join(5.0)
 
-    def wait_process_exit(self, timeout_s: float) -> bool:
-        """Until no real-time process holds the lock (or ``timeout_s``); reaps our child."""
+    def wait_process_exit(self, timeout_s: float, pid: int | None = None) -> bool:
+        """Until the real-time process has exited (our child: reaped; else ``pid``, the one
+        we attached to, is gone) and no process holds the lock, or ``timeout_s``; True if
+        it did."""
         deadline = time.monotonic() + timeout_s
+        ours = self.process is not None and (pid is None or pid == self.process.pid)
+        if ours:
+            try:
+                self.process.wait(max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                return False
         while time.monotonic() < deadline:
-            if self.process is not None:
-                self.process.poll()
-            if not realtime_alive(self.state_dir):
-                if self.process is not None:
-                    try:
-                        self.process.wait(1.0)
-                    except subprocess.TimeoutExpired:
-                        pass
+            if not realtime_alive(self.state_dir) and (ours or pid is None or not _exists(pid)):
                 return True
             time.sleep(0.05)
         return False
@@ -157,7 +160,24 @@ class Supervisor:
             next_spawn = time.monotonic() + delay
 
     def _child_alive(self) -> bool:
-        return self.process is not None and self.process.poll() is None
+        if self.process is None:
+            return False
+        code = self.process.poll()
+        if code is None:
+            return True
+        self.last_exit_code = code
+        return False
+
+    def last_log_lines(self, n: int = 3) -> list[str]:
+        """The end of ``DIR/realtime.log`` (why a real-time process would not start)."""
+        try:
+            with open(self.state_dir / LOG_NAME, "rb") as fh:
+                fh.seek(0, os.SEEK_END)
+                fh.seek(max(0, fh.tell() - 4096))
+                lines = fh.read().decode("utf-8", "replace").splitlines()
+        except OSError:
+            return []
+        return [line for line in lines if line.strip()][-n:]
 
     def _try_connect(self) -> ChannelClient | None:
         if not self.socket_path.exists():
@@ -182,6 +202,9 @@ class Supervisor:
     def _spawn(self) -> None:
         log_path = self.state_dir / LOG_NAME
         with open(log_path, "ab") as log_file:
+            stamp = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
+            log_file.write(f"--- {stamp} starting: {' '.join(self.argv)}\n".encode())
+            log_file.flush()
             self.process = subprocess.Popen(
                 self.argv, stdin=subprocess.DEVNULL, stdout=log_file, stderr=subprocess.STDOUT,
                 start_new_session=True, close_fds=True, env=self.env,
@@ -196,6 +219,16 @@ class Supervisor:
     @property
     def pid(self) -> int | None:
         return None if self.process is None else self.process.pid
+
+
+def _exists(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 def default_env() -> dict[str, str]:
