@@ -1,0 +1,357 @@
+#!/usr/bin/env python3
+"""The console's isolation, streams and crash survival, in one run (issue 8).
+
+Side by side on the ``default`` simulator, JSON telegrams to a UDP receiver in its own
+process (kernel receive timestamps, scripts/live_measure.py, shared with
+bench_live_latency.py):
+
+1. ``lru run`` alone (run_live in this process, as ``lru run`` does): scan → telegram latency
+   p99 and output jitter p99.
+2. ``lru console`` (a subprocess; its real-time process beside it) under load: 1 viser client
+   (protocol level: a WebSocket reading every scene message, no rendering) when the 3-D
+   scene exists, 5 WebSocket ``/stream`` clients and a REST poller at 20 req/s (``/status``
+   and ``/pose`` in turn). The same two figures, plus the stream latency: sensor arrival →
+   frame sent (the console's own figure in ``/status``) and → frame received by a client.
+3. 50 stream clients at once: frames each got, disconnects, the stream latency.
+4. Crash survival: SIGKILL of the web process (the longest telegram gap around it, the time a
+   new console needs to re-attach) and of the real-time process (time until ``/status`` says
+   LOST, until a new one is attached, the telegram gap).
+5. ``--soak-min N``: N minutes with the load of 2 connected: RSS growth of both processes,
+   telegram sequence gaps, stream disconnects.
+
+Scan latency comes from inside each process (the runner's figures in 1, the real-time
+process's per-scanner window of its last 2,000 scans in ``/status`` in 2); jitter is computed
+the same way for both, from the received telegrams alone (``single_period_jitter``).
+
+Usage: ``.venv/bin/python scripts/bench_console.py [--duration 20] [--soak-min 0]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import multiprocessing as mp
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from live_measure import (  # noqa: E402
+    TelegramReceiver, percentiles, sequence_gaps, single_period_jitter,
+)
+
+LRU = str(Path(sys.executable).with_name("lru"))
+
+
+# --- load generator (a child process, so its work does not share this process's GIL) ----
+async def _load(url: str, viser_port: int | None, n_ws: int, poll_hz: float,
+                duration_s: float) -> dict:
+    import httpx
+    import websockets
+
+    ws_url = url.replace("http://", "ws://") + "/api/v1/stream"
+    latencies: list[float] = []
+    counts: list[int] = []
+    disconnects = 0
+    end = time.monotonic() + duration_s
+
+    async def stream_client() -> None:
+        nonlocal disconnects
+        n = 0
+        try:
+            async with websockets.connect(ws_url, max_size=None) as ws:
+                while time.monotonic() < end:
+                    try:
+                        msg = await asyncio.wait_for(ws.recv(), timeout=1.0)
+                    except asyncio.TimeoutError:
+                        continue
+                    now = time.monotonic()
+                    frame = json.loads(msg)
+                    if frame.get("t_arrival_monotonic") is not None:
+                        latencies.append(now - frame["t_arrival_monotonic"])
+                    n += 1
+        except websockets.ConnectionClosed:
+            disconnects += 1
+        counts.append(n)
+
+    async def viser_client() -> int:
+        import viser
+
+        messages = 0
+        async with websockets.connect(f"ws://127.0.0.1:{viser_port}/", max_size=None,
+                                      subprotocols=[f"viser-v{viser.__version__}"]) as ws:
+            while time.monotonic() < end:
+                try:
+                    await asyncio.wait_for(ws.recv(), timeout=1.0)
+                    messages += 1
+                except asyncio.TimeoutError:
+                    continue
+        return messages
+
+    async def poller() -> tuple[int, int]:
+        ok = bad = 0
+        async with httpx.AsyncClient(base_url=url, timeout=2.0) as client:
+            k = 0
+            next_t = time.monotonic()
+            while time.monotonic() < end:
+                path = "/api/v1/status" if k % 2 == 0 else "/api/v1/pose"
+                try:
+                    r = await client.get(path)
+                    ok += r.status_code == 200
+                    bad += r.status_code != 200
+                except httpx.HTTPError:
+                    bad += 1
+                k += 1
+                next_t += 1.0 / poll_hz
+                await asyncio.sleep(max(0.0, next_t - time.monotonic()))
+        return ok, bad
+
+    tasks = [asyncio.create_task(stream_client()) for _ in range(n_ws)]
+    poll = asyncio.create_task(poller()) if poll_hz > 0 else None
+    vis = asyncio.create_task(viser_client()) if viser_port else None
+    await asyncio.gather(*tasks)
+    polled = await poll if poll else (0, 0)
+    viser_messages = await vis if vis else None
+    return {"latencies": latencies, "counts": counts, "disconnects": disconnects,
+            "polled_ok": polled[0], "polled_bad": polled[1], "viser_messages": viser_messages}
+
+
+def _load_child(conn, *args) -> None:
+    conn.send(asyncio.run(_load(*args)))
+
+
+def run_load(url: str, viser_port: int | None, n_ws: int, poll_hz: float,
+             duration_s: float):
+    """Start the load in a child process; ``.get()`` waits for its figures."""
+    ctx = mp.get_context("spawn")
+    parent, child = ctx.Pipe()
+    proc = ctx.Process(target=_load_child,
+                       args=(child, url, viser_port, n_ws, poll_hz, duration_s), daemon=True)
+    proc.start()
+
+    class Pending:
+        def get(self) -> dict:
+            out = parent.recv()
+            proc.join(5.0)
+            return out
+
+    return Pending()
+
+
+# --- the console subprocess -----------------------------------------------------------------
+class Console:
+    def __init__(self, config: Path) -> None:
+        self.config = config
+        self.proc: subprocess.Popen | None = None
+        self.url = ""
+
+    def start(self) -> "Console":
+        log = open(self.config.with_suffix(".log"), "a")
+        self.proc = subprocess.Popen(
+            [LRU, "console", "--config", str(self.config), "--simulate", "default",
+             "--host", "127.0.0.1", "--port", "0"],
+            stdout=subprocess.PIPE, stderr=log, text=True, cwd=ROOT)
+        line = self.proc.stdout.readline()
+        if not line.startswith("LRU console: "):
+            raise SystemExit(f"lru console did not start: {line!r} (see {log.name})")
+        self.url = line.split()[2].rstrip("/")
+        return self
+
+    def get(self, path: str) -> dict:
+        import httpx
+
+        try:
+            return httpx.get(self.url + "/api/v1" + path, timeout=2.0).json()
+        except (httpx.HTTPError, ValueError):
+            return {}
+
+    def wait(self, predicate, timeout_s: float, period_s: float = 0.05) -> dict | None:
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            status = self.get("/status")
+            if status and predicate(status):
+                return status
+            time.sleep(period_s)
+        return None
+
+    def kill(self) -> None:
+        self.proc.send_signal(signal.SIGKILL)
+        self.proc.wait(10.0)
+
+    def stop(self) -> None:
+        if self.proc and self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+            try:
+                self.proc.wait(30.0)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+
+
+def _rss_mb(pid: int) -> float | None:
+    try:
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024.0
+    except OSError:
+        return None
+    return None
+
+
+def _max_gap_ms(received, t0: float, t1: float) -> float | None:
+    t = np.array([r[0] for r in received if t0 <= r[0] <= t1])
+    return float(np.diff(t).max() * 1e3) if t.size > 1 else None
+
+
+def _scan_p99(status: dict) -> str:
+    parts = [f"{name} {s['latency_p99_ms']:.3f} ms" for name, s in sorted(
+        status.get("sensors", {}).items()) if s.get("kind") == "scanner"
+        and s.get("latency_p99_ms") is not None]
+    return ", ".join(parts) or "n/a"
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--duration", type=float, default=20.0, help="s per measured phase")
+    p.add_argument("--warmup", type=float, default=5.0, help="s left out at each start")
+    p.add_argument("--soak-min", type=float, default=0.0, help="soak minutes (0: none)")
+    args = p.parse_args()
+
+    from lru_core.config import load_config
+    from lru_core.live.app import run_live
+
+    print(f"console benchmark: scenario default, {args.duration:.0f} s per phase, "
+          f"first {args.warmup:.0f} s left out; load average {os.getloadavg()[0]:.1f}")
+
+    # 1. lru run alone ------------------------------------------------------------------
+    receiver = TelegramReceiver()
+    t0 = time.monotonic()
+    report = run_live(load_config(), simulate="default", duration_s=args.duration,
+                      targets=[receiver.target], status_stream=None, keep_latencies=True)
+    alone = receiver.stop()
+    lat = np.asarray(report.scan_latency_s)
+    lat = lat[int(len(lat) * min(1.0, args.warmup / args.duration)):]
+    jitter_alone = single_period_jitter(alone, t_from=t0 + args.warmup)
+    print("1. lru run alone")
+    print(f"   scan -> telegram    : {percentiles(lat)}")
+    print(f"   output jitter       : {percentiles(jitter_alone)}")
+
+    # 2. the console under load ------------------------------------------------------------
+    work = Path(tempfile.mkdtemp(prefix="lru-bench-console-"))
+    receiver = TelegramReceiver()
+    config = work / "console.toml"
+    config.write_text(f"""
+[console]
+state_dir = "{work / 'state'}"
+recordings_dir = "{work / 'recordings'}"
+[[drivers.telegrams.targets]]
+kind = "json"
+host = "127.0.0.1"
+port = {receiver.port}
+""")
+    console = Console(config).start()
+    first = console.wait(lambda s: s.get("link") == "ATTACHED" and s.get("status") == "OK",
+                         180.0)
+    if first is None:
+        print("   the console never reached status OK; stopping", file=sys.stderr)
+        console.stop()
+        receiver.stop()
+        return 1
+    rt_pid = first["rt_pid"]
+    viser_port = console.get("/scene").get("viser_port")
+    time.sleep(args.warmup)
+    t_load = time.monotonic()
+    load = run_load(console.url, viser_port, 5, 20.0, args.duration).get()
+    status = console.get("/status")
+    print(f"2. lru console, 5 stream clients, REST poller 20 req/s, "
+          + (f"1 viser client ({load['viser_messages']} scene messages)" if viser_port else
+             "no viser client (backend/scene is not on this branch)"))
+    print(f"   scan -> telegram p99: {_scan_p99(status)} (real-time process, last 2,000 scans)")
+    # the receiver keeps going; the jitter of the loaded window:
+    loaded_until = time.monotonic()
+    stream = status.get("stream", {})
+    print(f"   stream, arrival -> sent    : p50 {stream.get('latency_p50_ms') or float('nan'):.3f}"
+          f" ms  p99 {stream.get('latency_p99_ms') or float('nan'):.3f} ms (console, recent)")
+    print(f"   stream, arrival -> received: {percentiles(load['latencies'])}")
+    print(f"   stream frames per client   : {sorted(load['counts'])}, disconnects "
+          f"{load['disconnects']}, dropped by slow slots {stream.get('frames_dropped')}")
+    print(f"   REST: {load['polled_ok']} ok, {load['polled_bad']} failed")
+
+    # 3. fifty clients -----------------------------------------------------------------------
+    many = run_load(console.url, None, 50, 0.0, min(args.duration, 10.0)).get()
+    stream = console.get("/status").get("stream", {})
+    print(f"3. 50 stream clients for {min(args.duration, 10.0):.0f} s: frames min "
+          f"{min(many['counts'])} median {int(np.median(many['counts']))}, disconnects "
+          f"{many['disconnects']}; arrival -> received {percentiles(many['latencies'])}; "
+          f"console p99 arrival -> sent {stream.get('latency_p99_ms')}")
+
+    # 4. crash survival -----------------------------------------------------------------------
+    t_kill = time.monotonic()
+    console.kill()
+    time.sleep(2.0)
+    t_restart = time.monotonic()
+    console.start()
+    back = console.wait(lambda s: s.get("link") == "ATTACHED", 60.0, 0.01)
+    t_back = time.monotonic()
+    print(f"4. SIGKILL of the web process: real-time pid {rt_pid} "
+          f"{'kept' if back and back.get('rt_pid') == rt_pid else 'NOT kept'}; new console "
+          f"attached {t_back - t_restart:.2f} s after its start")
+    os.kill(rt_pid, signal.SIGKILL)
+    t_rt_kill = time.monotonic()
+    lost = console.wait(lambda s: s.get("link") == "LOST", 10.0, 0.005)
+    t_lost = time.monotonic()
+    again = console.wait(lambda s: s.get("link") == "ATTACHED" and s.get("rt_pid") != rt_pid,
+                         180.0, 0.05)
+    t_again = time.monotonic()
+    print(f"   SIGKILL of the real-time process: /status LOST after "
+          f"{(t_lost - t_rt_kill) * 1e3:.0f} ms" + ("" if lost else " (never seen)")
+          + f"; a new one attached after {t_again - t_rt_kill:.1f} s"
+          + ("" if again else " (never)"))
+
+    # 5. soak ---------------------------------------------------------------------------------
+    if args.soak_min > 0 and again:
+        console.wait(lambda s: s.get("status") == "OK", 120.0)
+        web_pid, rt_now = console.proc.pid, again["rt_pid"]
+        rss0 = (_rss_mb(web_pid), _rss_mb(rt_now))
+        t_soak = time.monotonic()
+        soak = run_load(console.url, viser_port, 5, 20.0, args.soak_min * 60.0).get()
+        rss1 = (_rss_mb(web_pid), _rss_mb(rt_now))
+        got = receiver.stop()
+        soaked = [r for r in got if r[0] >= t_soak]
+        print(f"5. soak {args.soak_min:g} min: RSS web {rss0[0]:.0f} -> {rss1[0]:.0f} MB, "
+              f"real-time {rss0[1]:.0f} -> {rss1[1]:.0f} MB; telegram seq gaps "
+              f"{sequence_gaps(soaked)}; stream disconnects {soak['disconnects']}")
+    else:
+        got = receiver.stop()
+    jitter_console = single_period_jitter(
+        [r for r in got if t_load <= r[0] <= loaded_until], t_from=t_load)
+    print(f"   (2) output jitter under load: {percentiles(jitter_console)}")
+    scan_console = [sc["latency_p99_ms"] for sc in status.get("sensors", {}).values()
+                    if sc.get("kind") == "scanner" and sc.get("latency_p99_ms") is not None]
+    a_scan = float(np.percentile(lat, 99) * 1e3) if lat.size else float("nan")
+    c_scan = max(scan_console) if scan_console else float("nan")
+    a_jit = float(np.percentile(jitter_alone, 99) * 1e3) if jitter_alone.size else float("nan")
+    c_jit = (float(np.percentile(jitter_console, 99) * 1e3) if jitter_console.size
+             else float("nan"))
+    print("side by side (p99, ms)      lru run alone   console+load   difference")
+    print(f"  scan -> telegram          {a_scan:13.3f}  {c_scan:13.3f}  {c_scan - a_scan:+10.3f}")
+    print(f"  output jitter             {a_jit:13.3f}  {c_jit:13.3f}  {c_jit - a_jit:+10.3f}")
+    print(f"   telegram gap around the web kill: "
+          f"{_max_gap_ms(got, t_kill - 1.0, t_kill + 2.0) or float('nan'):.1f} ms; "
+          f"around the real-time kill: "
+          f"{_max_gap_ms(got, t_rt_kill - 1.0, t_again) or float('nan'):.0f} ms")
+    console.stop()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
