@@ -39,6 +39,11 @@ log = logging.getLogger(__name__)
 CHANNELS = ("pose", "status", "scans", "detections", "events")
 DEFAULT_CHANNELS = ("pose",)
 _LATENCY_WINDOW = 20_000
+BURST = 8
+"""Frames of a queued channel an idle client may have waiting (see StreamClient)."""
+_QUEUED = frozenset({"pose", "events"})
+# Status and events first: small, and a slow client should still see them.
+_SEND_ORDER = ("status", "events", "pose", "detections", "scans")
 
 
 def _json_default(value: Any) -> Any:
@@ -107,7 +112,13 @@ def _detections_frame(scene: Any) -> dict[str, Any]:
 
 
 class StreamClient:
-    """One WebSocket: its channels, its decimation and its latest-only slots."""
+    """One WebSocket: its channels, its decimation and its latest-only slots.
+
+    While the client is in the middle of a ``send`` (it is slow, or its TCP window is full),
+    a new frame replaces the one waiting in its slot: it gets the latest next, never a
+    backlog. While it is idle, frames that arrive before its task runs (an IMU pose and a
+    scan-updated pose a millisecond apart reach the event loop in one iteration) queue up to
+    :data:`BURST`, so a client that keeps up gets every output and every event."""
 
     def __init__(self, hub: "StreamHub", channels: frozenset[str], rate_hz: float | None,
                  send: Callable[[str], Any]) -> None:
@@ -115,8 +126,9 @@ class StreamClient:
         self.channels = channels
         self.min_interval_s = 1.0 / rate_hz if rate_hz else 0.0
         self._send = send
-        self._slots: dict[str, Frame] = {}
+        self._slots: dict[str, deque[Frame]] = {c: deque() for c in _SEND_ORDER}
         self._wake = asyncio.Event()
+        self._sending = False
         self._last_pose_t: float | None = None
         self.sent = 0
         self.dropped = 0
@@ -126,29 +138,39 @@ class StreamClient:
             return
         if frame.channel == "pose" and self.min_interval_s:
             t = frame.payload.get("t")
-            # Decimate on the pose's own clock; half an output period of slack keeps a
-            # 100 Hz stream asked for at 50 Hz from skipping to 33 Hz on jitter.
+            # Decimate on the pose's own clock; 5 ms of slack keeps a 100 Hz stream asked
+            # for at 50 Hz from skipping to 33 Hz on jitter.
             if (t is not None and self._last_pose_t is not None
                     and t - self._last_pose_t < self.min_interval_s - 0.005):
                 return
             if t is not None:
                 self._last_pose_t = t
-        if frame.channel in self._slots:
+        slot = self._slots[frame.channel]
+        limit = BURST if frame.channel in _QUEUED and not self._sending else 1
+        if len(slot) >= limit:
+            slot.pop()
             self.dropped += 1
-        self._slots[frame.channel] = frame
+        slot.append(frame)
         self._wake.set()
 
+    def _next(self) -> Frame | None:
+        for channel in _SEND_ORDER:
+            slot = self._slots[channel]
+            if slot:
+                return slot.popleft()
+        return None
+
     async def run(self) -> None:
-        """Send frames as they come, latest per channel, until the socket fails."""
+        """Send frames as they come until the socket fails."""
         while True:
             await self._wake.wait()
             self._wake.clear()
-            while self._slots:
-                # Status and events first: small, and a slow client should see them.
-                channel = next((c for c in ("status", "events", "pose", "detections", "scans")
-                                if c in self._slots))
-                frame = self._slots.pop(channel)
-                await self._send(frame.text())
+            while (frame := self._next()) is not None:
+                self._sending = True
+                try:
+                    await self._send(frame.text())
+                finally:
+                    self._sending = False
                 self.sent += 1
                 if frame.t_arrival is not None:
                     self.hub.latencies.append(time.monotonic() - frame.t_arrival)

@@ -1,0 +1,102 @@
+"""The stream's per-client slots: every frame for a client that keeps up, the latest only for
+one stuck in a send, decimation on the pose clock. (The same against a running console, with
+real sockets: test_stream_and_crash.py.)"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+
+from backend.api.stream import BURST, Frame, StreamClient, StreamHub
+
+
+def _hub() -> StreamHub:
+    return StreamHub(max_clients=10, status_rate_hz=1.0, status=dict)
+
+
+def _pose(seq: int, t: float) -> Frame:
+    return Frame("pose", {"type": "lru.state", "seq": seq, "t": t})
+
+
+def test_an_idle_client_gets_every_frame_of_a_burst_in_order():
+    async def main():
+        sent: list[int] = []
+
+        async def send(text: str) -> None:
+            sent.append(json.loads(text)["seq"])
+
+        client = StreamClient(_hub(), frozenset({"pose"}), None, send)
+        for k in range(3):  # all three reach the loop before the client's task runs
+            client.offer(_pose(k, k * 0.01))
+        task = asyncio.create_task(client.run())
+        await asyncio.sleep(0.01)
+        task.cancel()
+        return sent, client.dropped
+
+    assert asyncio.run(main()) == ([0, 1, 2], 0)
+
+
+def test_a_client_stuck_in_a_send_gets_only_the_latest_frame():
+    async def main():
+        sent: list = []
+        release = asyncio.Event()
+
+        async def send(text: str) -> None:
+            frame = json.loads(text)
+            sent.append(frame.get("seq", frame["type"]))
+            if len(sent) == 1:
+                await release.wait()  # a slow reader: its TCP window is full
+
+        client = StreamClient(_hub(), frozenset({"pose", "status"}), None, send)
+        task = asyncio.create_task(client.run())
+        client.offer(_pose(0, 0.0))
+        await asyncio.sleep(0.01)
+        for k in range(1, BURST + 5):
+            client.offer(_pose(k, k * 0.01))
+        client.offer(Frame("status", {"type": "lru.status"}))
+        release.set()
+        await asyncio.sleep(0.01)
+        task.cancel()
+        return sent, client.dropped
+
+    sent, dropped = asyncio.run(main())
+    # the one in flight, then the status (it goes first), then only the latest pose
+    assert sent == [0, "lru.status", BURST + 4]
+    assert dropped == BURST + 3
+
+
+def test_rate_hz_decimates_on_the_pose_clock():
+    async def main():
+        sent: list[float] = []
+
+        async def send(text: str) -> None:
+            sent.append(json.loads(text)["t"])
+
+        client = StreamClient(_hub(), frozenset({"pose"}), 10.0, send)
+        task = asyncio.create_task(client.run())
+        for k in range(31):
+            client.offer(_pose(k, round(k * 0.01, 6)))
+            await asyncio.sleep(0)
+        await asyncio.sleep(0.01)
+        task.cancel()
+        return sent
+
+    assert asyncio.run(main()) == [0.0, 0.1, 0.2, 0.3]
+
+
+def test_channels_a_client_did_not_ask_for_are_not_sent():
+    async def main():
+        sent: list[str] = []
+
+        async def send(text: str) -> None:
+            sent.append(json.loads(text)["type"])
+
+        client = StreamClient(_hub(), frozenset({"status"}), None, send)
+        task = asyncio.create_task(client.run())
+        client.offer(_pose(0, 0.0))
+        client.offer(Frame("status", {"type": "lru.status"}))
+        await asyncio.sleep(0.01)
+        task.cancel()
+        return sent
+
+    assert asyncio.run(main()) == ["lru.status"]
