@@ -16,8 +16,10 @@ toward the target; "port" = B's +y, to the left looking along x; see
   complement hex, 1 LSB = 0.0625 cm/s² (±20.48 m/s²).
 * ``M HHHH`` heave: ``z`` of the pose (L frame), **positive up** ("positive when elevated",
   "above datum"), sign ``' '``/``'-'`` and four digits in cm (±99.99 m).
-* ``Q`` status, from :class:`~lru_core.types.PoseStatus` (TSS letters; upper case = settled,
-  lower case = settling / unstable):
+* ``Q`` status, from the :class:`~lru_core.types.PoseStatus` of the axes this telegram
+  carries — heave (z), roll and pitch: the worst of the three (:func:`tss1_pose_status`), so
+  an unmeasured heave sends ``U`` although the pose's own status is OK (TSS letters; upper
+  case = settled, lower case = settling / unstable):
 
   ========================  ======  ========================================================
   PoseStatus                letter  TSS meaning used
@@ -44,7 +46,7 @@ from __future__ import annotations
 
 import math
 
-from ..types import Pose, PoseStatus
+from ..types import Pose, PoseAxis, PoseStatus
 from .errors import require_finite_pose
 
 TSS1_LENGTH = 27
@@ -60,6 +62,17 @@ TSS1_STATUS = {
     PoseStatus.LOST: "u",
 }
 """Status letter per pose status (see module docstring)."""
+
+
+_SEVERITY = {PoseStatus.OK: 0, PoseStatus.INITIALISING: 1, PoseStatus.DEGRADED: 2,
+             PoseStatus.LOST: 3}
+TSS1_AXES = (PoseAxis.Z, PoseAxis.ROLL, PoseAxis.PITCH)
+"""The axes a TSS1 telegram carries; its one status letter is theirs."""
+
+
+def tss1_pose_status(pose: Pose) -> PoseStatus:
+    """The worst per-axis status of heave, roll and pitch."""
+    return max((pose.axis_status(a) for a in TSS1_AXES), key=_SEVERITY.__getitem__)
 
 
 class Tss1ParseError(ValueError):
@@ -97,7 +110,7 @@ def encode_tss1(
     if not math.isfinite(vertical_accel_m_s2):
         vertical_accel_m_s2 = 0.0
     roll, pitch = float(pose.rpy[0]), float(pose.rpy[1])
-    status = TSS1_STATUS[PoseStatus(pose.status)]
+    status = TSS1_STATUS[tss1_pose_status(pose)]
     h_counts = min(255, round(abs(horizontal_accel_m_s2) / HORIZONTAL_ACCEL_LSB_M_S2))
     v_counts = max(-32768, min(32767, round(vertical_accel_m_s2 / VERTICAL_ACCEL_LSB_M_S2)))
     text = (
