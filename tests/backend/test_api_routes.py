@@ -44,7 +44,7 @@ def test_health_status_and_pose_carry_the_contract_fields(console):
     assert len(pose["covariance"]) == 6 and "t_arrival_monotonic" not in pose
     later = wait_for(lambda: (p := c.get(f"{API}/pose", headers=h).json())["seq"] > pose["seq"]
                      and p, 10.0, "a newer pose")
-    assert later["t"] > pose["t"]
+    assert later["t"] >= pose["t"]  # a scan-updated pose may repeat its instant
 
 
 def test_ready_is_200_only_when_ok_and_gives_reasons_otherwise(console):
@@ -120,6 +120,14 @@ def test_the_output_gate_needs_control_and_status_ok(console):
                              if e["kind"] == "gate" and e["actor"] == "test-control"], 10.0,
                     "gate events")
     assert len(gate) >= 2
+    # a reference reset switches the gate off by itself (control only)
+    assert c.post(f"{API}/reference/reset", headers=console.headers("operator")
+                  ).status_code == 403
+    wait_status_ok(console.status, 90.0)
+    wait_for(lambda: switch(True), 30.0, "the gate to switch on again")
+    r = c.post(f"{API}/reference/reset", headers=ctl)
+    assert r.status_code == 200, r.text
+    wait_for(lambda: console.status()["output_enabled"] is False, 5.0, "gate off after a reset")
 
 
 def test_replay_control_is_refused_for_a_simulated_source(console):
