@@ -65,7 +65,7 @@ async def stream(ws: WebSocket) -> None:
     try:
         # The client sends nothing we need; reading notices its going away at once.
         receiver = asyncio.create_task(_drain(ws))
-        done, _ = await asyncio.wait({sender, receiver}, return_when=asyncio.FIRST_COMPLETED)
+        await asyncio.wait({sender, receiver}, return_when=asyncio.FIRST_COMPLETED)
         for task in (sender, receiver):
             task.cancel()
         await asyncio.gather(sender, receiver, return_exceptions=True)
