@@ -145,8 +145,10 @@ def run(args: argparse.Namespace) -> int:
     print(f"LRU console: http://{shown}:{port}/  (API v1 at /api/v1, docs at /api/docs; "
           f"source {source.kind}{' ' + str(args.simulate or args.replay or '')})",
           flush=True)
+    # A stream client sends nothing we need: its messages are bounded like request bodies.
     server = uvicorn.Server(uvicorn.Config(app, log_level="warning", access_log=False,
-                                           lifespan="on", ws="websockets-sansio"))
+                                           lifespan="on", ws="websockets-sansio",
+                                           ws_max_size=config.console.max_body_bytes))
     server.run(sockets=[sock])
     return 0 if server.started else 3
 
