@@ -236,13 +236,17 @@ class StateStore:
 
     def events(self, *, since_id: int | None = None, since_utc: str | None = None,
                limit: int = 1000) -> list[EventRecord]:
-        """Events after the id ``since_id`` or after the time ``since_utc``, oldest first."""
+        """Events after the id ``since_id`` or after the time ``since_utc`` (the first
+        ``limit`` of them), else the latest ``limit``; oldest first."""
         sql, params = "SELECT id, utc, kind, actor, message, data FROM events", []
         if since_id is not None:
             sql, params = sql + " WHERE id > ?", [since_id]
         elif since_utc is not None:
             sql, params = sql + " WHERE utc > ?", [since_utc]
-        rows = self._query(sql + " ORDER BY id LIMIT ?", [*params, limit])
+        if since_id is None and since_utc is None:
+            rows = self._query(sql + " ORDER BY id DESC LIMIT ?", [limit])[::-1]
+        else:
+            rows = self._query(sql + " ORDER BY id LIMIT ?", [*params, limit])
         return [EventRecord(i, u, k, a, m, None if d is None else json.loads(d))
                 for i, u, k, a, m, d in rows]
 

@@ -36,7 +36,8 @@ def test_events_since_id_and_time(tmp_path):
     assert [e.message for e in store.events(since_id=ids[2])] == ["e3", "e4"]
     cut = store.events()[1].utc
     assert [e.message for e in store.events(since_utc=cut)] == ["e2", "e3", "e4"]
-    assert len(store.events(limit=2)) == 2
+    assert [e.message for e in store.events(limit=2)] == ["e3", "e4"]  # the latest two
+    assert [e.message for e in store.events(since_id=ids[0], limit=2)] == ["e1", "e2"]
 
 
 def test_concurrent_writers_lose_nothing(tmp_path):

@@ -19,7 +19,8 @@ def get_events(
     _who: ViewerDep,
     since: Annotated[str | None, Query(
         max_length=40,
-        description="An event id (newer events only) or an ISO-8601 UTC time.")] = None,
+        description="An event id (newer events only) or an ISO-8601 UTC time; without it "
+        "the latest events.")] = None,
     limit: Annotated[int, Query(ge=1, le=1000)] = 500,
 ) -> Events:
     since_id = since_utc = None
