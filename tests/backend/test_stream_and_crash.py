@@ -105,6 +105,23 @@ def test_fifty_clients_hold(server):
     assert len(counts) == N_CLIENTS and min(counts) >= 5, counts
 
 
+def test_the_gangway_client_example_waits_for_ready_and_follows_the_gate(server):
+    """scripts/gangway_client.py against the console: ready, then the stream; the gate is
+    off (nobody switched it on), so it holds."""
+    import subprocess
+    import sys
+
+    from console_helpers import REPO
+
+    srv, _ = server
+    r = subprocess.run([sys.executable, str(REPO / "scripts" / "gangway_client.py"), "--url",
+                        srv.url, "--duration", "2", "--ready-timeout", "90"],
+                       capture_output=True, text=True, timeout=150)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "ready" in r.stdout and "HOLD: gate off" in r.stdout
+    assert "pose frames in 2.0 s" in r.stdout
+
+
 def test_a_killed_web_process_leaves_telegrams_going_and_a_new_console_reattaches(server):
     srv, telegrams = server
     before = srv.status()
