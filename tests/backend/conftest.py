@@ -72,7 +72,9 @@ def attach_app(console):
         c = TestClient(create_app(settings))
         c.__enter__()
         opened.append(c)
-        wait_for(lambda: c.app.state.console.session.link == "ATTACHED", 30.0, "attach")
+        session = c.app.state.console.session
+        wait_for(lambda: session.link == "ATTACHED" and session.latest_state() is not None,
+                 30.0, "attached, with a first output")
         return c
 
     yield make
