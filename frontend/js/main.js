@@ -1,0 +1,269 @@
+// LRU operator console: wires the stream, the status bar, readouts, charts, statistics,
+// the 3-D view and the side panels together. No build step: plain ES modules.
+
+import { get, post } from "./api.js";
+import { AXES, formatSigned } from "./axes.js";
+import { Auth } from "./auth.js";
+import { BoxEditor, normaliseBoxes } from "./boxes.js";
+import { StripCharts } from "./charts.js";
+import { EventLog } from "./events.js";
+import { Recordings } from "./recordings.js";
+import { MotionStats } from "./stats.js";
+import { Stream } from "./stream.js";
+
+const READOUT_MS = 100; // numbers change 10 times a second: readable, not flickering
+
+const log = new EventLog();
+const auth = new Auth({ log });
+const boxes = new BoxEditor({ auth, log });
+const recordings = new Recordings({ auth, log });
+const charts = new StripCharts(document.getElementById("charts"));
+const stats = new MotionStats();
+
+let latestPose = null;
+let latestStatus = null;
+let lastReadoutAt = 0;
+let lastStatusWord = null;
+let viserPort = null;
+
+// ---- palette (remembered) ----
+const paletteSel = document.getElementById("palette");
+paletteSel.value = document.documentElement.dataset.palette;
+paletteSel.addEventListener("change", () => {
+  document.documentElement.dataset.palette = paletteSel.value;
+  try { localStorage.setItem("lru.palette", paletteSel.value); } catch (e) { /* not remembered */ }
+  charts.build();
+  boxes.renderCanvas();
+});
+
+// ---- tabs ----
+for (const btn of document.querySelectorAll(".tabs button")) {
+  btn.addEventListener("click", () => {
+    for (const b of document.querySelectorAll(".tabs button")) b.classList.toggle("active", b === btn);
+    for (const p of document.querySelectorAll(".tab-panel")) p.classList.toggle("active", p.dataset.panel === btn.dataset.tab);
+    if (btn.dataset.tab === "boxes") boxes.refreshPoints();
+  });
+}
+
+// ---- readouts: sign convention on hover ----
+for (const a of AXES) {
+  const box = document.querySelector(`.readout[data-axis="${a.id}"]`);
+  box.title = a.sign;
+  box.setAttribute("data-testid", `readout-box-${a.id}`);
+}
+
+function renderReadouts() {
+  if (!latestPose) return;
+  for (const a of AXES) {
+    const v = latestPose[a.field];
+    document.getElementById(`readout-${a.id}`).textContent =
+      formatSigned(typeof v === "number" ? v * a.scale : NaN, a.digits);
+  }
+}
+
+// ---- status bar ----
+const statusEl = document.getElementById("status");
+function renderStatus() {
+  const s = latestStatus || {};
+  const word = (latestPose && latestPose.status) || s.status || "UNKNOWN";
+  const link = s.link;
+  const shown = link === "LOST" ? "LOST" : word;
+  statusEl.dataset.status = shown;
+  statusEl.querySelector(".status-word").textContent = shown === "UNKNOWN" ? "—" : shown;
+  if (lastStatusWord !== null && lastStatusWord !== shown) {
+    log.local("status", `${lastStatusWord} → ${shown}`, shown === "LOST" ? "alarm" : shown === "OK" ? "info" : "warning");
+  }
+  lastStatusWord = shown;
+
+  const sensors = document.getElementById("sensors");
+  const entries = Object.entries(s.sensors || {});
+  sensors.innerHTML = "";
+  for (const [name, st] of entries) {
+    const d = document.createElement("div");
+    d.className = "sensor" + (st.down ? " down" : "");
+    d.setAttribute("data-testid", `sensor-${name}`);
+    const rate = typeof st.rate_hz === "number" ? `${st.rate_hz.toFixed(st.rate_hz < 20 ? 1 : 0)} Hz` : "—";
+    const lat = typeof st.latency_p50_ms === "number" ? `${st.latency_p50_ms.toFixed(1)} ms` : "";
+    d.title = `${name}: rate ${rate}, latency p50 ${lat || "—"}, p99 ${typeof st.latency_p99_ms === "number" ? st.latency_p99_ms.toFixed(1) + " ms" : "—"}${st.down ? ", DOWN" : ""}`;
+    const n = document.createElement("span"); n.className = "sname"; n.textContent = name;
+    const v = document.createElement("span"); v.className = "value";
+    v.textContent = st.down ? `DOWN` : `${rate} ${lat}`;
+    d.append(n, v);
+    sensors.appendChild(d);
+  }
+
+  const pts = document.getElementById("points");
+  const p = s.points || {};
+  pts.textContent = Object.entries(p).map(([k, v]) => `${k} ${v.kept}/${v.dropped}`).join("  ");
+  pts.innerHTML = Object.entries(p)
+    .map(([k, v]) => `<span data-testid="points-${k}" data-kept="${v.kept}" data-dropped="${v.dropped}">${k}: ${v.kept} kept, ${v.dropped} dropped</span>`)
+    .join("<br>");
+
+  const gate = document.getElementById("gate-state");
+  const on = latestPose && typeof latestPose.output_enabled === "boolean" ? latestPose.output_enabled : s.output_enabled;
+  gate.dataset.on = String(!!on);
+  gate.textContent = on === undefined ? "—" : on ? "ON" : "OFF";
+  const toggle = document.getElementById("gate-toggle");
+  toggle.textContent = on ? "disable" : "enable";
+  auth.setReason("gate-toggle", !on && shown !== "OK" ? `the output can be enabled only while the status is OK (now ${shown})` : "");
+
+  recordings.setActive(s.recording === undefined ? recordings.active : s.recording);
+  renderReplay(s);
+}
+
+document.getElementById("gate-toggle").addEventListener("click", async () => {
+  const on = document.getElementById("gate-state").dataset.on === "true";
+  try {
+    await post("/output", { enabled: !on });
+  } catch (e) {
+    log.local("gate", `refused: ${e.message}`, "warning");
+  }
+});
+
+// ---- replay controls ----
+function sourceKind(s) {
+  const src = s.source;
+  return typeof src === "string" ? src : src && src.kind;
+}
+function renderReplay(s) {
+  const isReplay = sourceKind(s) === "replay";
+  document.getElementById("tab-replay").hidden = !isReplay;
+  document.getElementById("replay-note").textContent = isReplay ? "" : "The source is not a recording.";
+  const why = isReplay ? "" : "replay controls work only when the source is a recording";
+  for (const id of ["replay-play", "replay-pause", "replay-speed", "replay-seek"]) auth.setReason(id, why);
+  const r = s.replay || (typeof s.source === "object" ? s.source : null) || {};
+  const seek = document.getElementById("replay-seek");
+  if (typeof r.duration_s === "number") seek.max = String(r.duration_s);
+  const t = typeof r.t === "number" ? r.t : typeof r.position_s === "number" ? r.position_s : null;
+  if (t !== null && document.activeElement !== seek) seek.value = String(t);
+  document.getElementById("replay-time").textContent = t !== null ? `${t.toFixed(1)} s${r.paused ? " (paused)" : ""}` : "—";
+}
+async function replay(action, extra = {}) {
+  const msg = document.getElementById("replay-message");
+  msg.textContent = "";
+  try {
+    await post("/replay", { action, ...extra });
+  } catch (e) {
+    msg.textContent = `refused: ${e.message}`;
+    msg.classList.add("error");
+  }
+}
+document.getElementById("replay-play").addEventListener("click", () => replay("play", { speed: Number(document.getElementById("replay-speed").value) }));
+document.getElementById("replay-pause").addEventListener("click", () => replay("pause"));
+document.getElementById("replay-speed").addEventListener("change", (e) => replay("play", { speed: Number(e.target.value) }));
+document.getElementById("replay-seek").addEventListener("change", (e) => replay("seek", { t: Number(e.target.value) }));
+
+// ---- 3-D view ----
+async function loadScene() {
+  const frame = document.getElementById("scene-frame");
+  const note = document.getElementById("scene-note");
+  try {
+    const s = await get("/scene");
+    const port = s.viser_port;
+    if (!port) { note.hidden = false; note.textContent = s.message || "3-D view not running"; return; }
+    note.hidden = true;
+    if (port !== viserPort) {
+      viserPort = port;
+      frame.src = `${location.protocol}//${location.hostname}:${port}/`;
+    }
+  } catch (e) {
+    note.hidden = false;
+    note.textContent = `3-D view unavailable: ${e.message}`;
+  }
+}
+
+// ---- stream ----
+const banner = document.getElementById("connection-banner");
+const linkEl = document.getElementById("link");
+let wasOpen = false;
+const stream = new Stream({
+  onPose(state) {
+    latestPose = state;
+    charts.push(state);
+    stats.push(state);
+  },
+  onStatus(status) {
+    latestStatus = status;
+    renderStatus();
+    if (status.boxes) boxes.setSaved(normaliseBoxes(status.boxes));
+  },
+  onEvent(ev) { log.add(ev); },
+  onLive(live, why) {
+    document.body.classList.toggle("stale", !live);
+    banner.hidden = live;
+    banner.textContent = why || "connection lost";
+  },
+  onSocket(open) {
+    linkEl.dataset.state = open ? "open" : "closed";
+    linkEl.querySelector(".link-text").textContent = open ? "backend connected" : "backend not connected";
+    if (open && !wasOpen) {
+      log.local("connection", "connected to the console backend");
+      // After a backend restart: viser may have moved, the login may have expired.
+      loadScene();
+      auth.refresh();
+      boxes.load();
+      pollStatus();
+    } else if (!open && wasOpen) {
+      log.local("connection", "connection to the console backend lost", "alarm");
+    }
+    wasOpen = open;
+  },
+}, { channels: "pose,status,event" });
+
+async function pollStatus() {
+  try {
+    latestStatus = await get("/status");
+    renderStatus();
+  } catch (e) { /* the stream's watchdog shows the loss */ }
+}
+setInterval(() => { if (stream.ws && !stream.live) pollStatus(); }, 1000);
+
+// ---- statistics table ----
+function renderStats() {
+  const sum = stats.summary();
+  const fmt = (v, d) => (v === null || v === undefined ? "—" : v.toFixed(d));
+  const body = document.getElementById("stats-body");
+  body.innerHTML = "";
+  for (const a of AXES) {
+    const r = sum[a.key];
+    const tr = document.createElement("tr");
+    tr.setAttribute("data-testid", `stats-${a.id}`);
+    const cells = [`${a.name} (${a.unit})`, fmt(r.fourSigma, a.digits), fmt(r.max1, a.digits), fmt(r.max10, a.digits), fmt(r.max30, a.digits),
+      r.period === null ? "—" : `${r.period.toFixed(1)} s`];
+    cells.forEach((c, i) => {
+      const td = document.createElement("td");
+      td.textContent = c;
+      if (i === 1 && a.id === "z") td.title = "significant heave Hs = 4σ of heave over the last 10 min";
+      tr.appendChild(td);
+    });
+    body.appendChild(tr);
+  }
+}
+setInterval(renderStats, 2000);
+renderStats();
+
+// ---- display loop ----
+// Frame times are kept for the performance benchmark (window.__lruFrameTimes).
+window.__lruFrameTimes = [];
+let lastFrame = null;
+function frame(now) {
+  if (lastFrame !== null) {
+    const ft = window.__lruFrameTimes;
+    ft.push(now - lastFrame);
+    if (ft.length > 2000) ft.splice(0, ft.length - 2000);
+  }
+  lastFrame = now;
+  if (stream.live) {
+    charts.draw();
+    if (now - lastReadoutAt >= READOUT_MS) {
+      lastReadoutAt = now;
+      renderReadouts();
+    }
+  }
+  requestAnimationFrame(frame);
+}
+requestAnimationFrame(frame);
+
+auth.set(null, null);
+stream.connect();
+window.__lru = { stream, charts, stats, boxes, recordings, auth, log };
