@@ -1,0 +1,156 @@
+"""The viser scene, driven with SceneFrames directly (no real-time process): nodes are made
+once and updated, dropped points hide or grey by the toggle, clicks pick the nearest point,
+a gizmo drag writes the moved box through the callback, refusals come back as messages."""
+
+from __future__ import annotations
+
+import time
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from backend.core.scene_frame import POINT_DROPPED, POINT_KEPT, POINT_LANDMARK, SceneFrame, ScannerScene
+from backend.scene import ConsoleScene, SceneCallbacks
+from backend.scene import geometry
+from lru_core.config.console import ConsoleSceneConfig
+
+BOX = {"kind": "include", "frame": "vessel", "x_min_m": 6.5, "x_max_m": 20.0,
+       "second_min_m": -15.0, "second_max_m": 15.0}
+
+
+def make_frame(t: float, *, n: int = 50, x: float = 0.0, boxes=None, seed: int = 0) -> SceneFrame:
+    rng = np.random.default_rng(seed)
+    pts = np.zeros((n, 3), np.float32)
+    pts[:, 0] = np.linspace(5.0, 15.0, n)
+    pts[:, 1] = rng.normal(0.0, 0.05, n)
+    cls = np.full(n, POINT_KEPT, np.uint8)
+    cls[: n // 5] = POINT_DROPPED
+    cls[-n // 5:] = POINT_LANDMARK
+    sc = ScannerScene(
+        scanner="horizontal", t=t, points_l=pts, point_class=cls,
+        lines_l=np.array([[[10, -1, 0], [10, 1, 0]]], np.float32),
+        arcs_l=np.array([[12, 3, 0, 0.5, 0, 0, 1]], np.float32),
+        kept=int((cls != POINT_DROPPED).sum()), dropped=int((cls == POINT_DROPPED).sum()),
+    )
+    state = {"type": "lru.state", "t": t, "status": "OK", "x": x, "y": 0.0, "z": 0.1,
+             "roll_deg": 1.0, "pitch_deg": -0.5, "yaw_deg": 2.0}
+    return SceneFrame(t=t, state=state, scanners={"horizontal": sc},
+                      map_lines_l=np.array([[[10, -2, 0], [10, 2, 0]]], np.float32),
+                      boxes={"horizontal": [dict(BOX)]} if boxes is None else boxes)
+
+
+@pytest.fixture
+def scene():
+    written: list = []
+    refuse: list = []
+
+    def write(scanner, boxes, actor):
+        if refuse:
+            raise ValueError(refuse[0])
+        written.append((scanner, boxes, actor))
+
+    s = ConsoleScene(ConsoleSceneConfig(port=0, rate_hz=25.0),
+                     callbacks=SceneCallbacks(write_boxes=write,
+                                              authorize=lambda tok: "alice" if tok == "good" else None))
+    s.start()
+    s.written, s.refuse = written, refuse
+    yield s
+    s.stop()
+
+
+def test_port_is_real_and_nodes_are_made_once(scene):
+    assert isinstance(scene.port, int) and scene.port > 0
+    scene.apply(make_frame(1.0))
+    nodes = scene._scanners["horizontal"]
+    points_handle = nodes.points
+    scene.apply(make_frame(1.1, x=0.2))
+    assert scene._scanners["horizontal"].points is points_handle
+    assert nodes.points.points.dtype == np.float32
+    assert nodes.points.colors.dtype == np.uint8
+    # dropped points hidden by default: 40 of 50 shown
+    assert nodes.points.points.shape == (40, 3)
+    np.testing.assert_allclose(scene._vessel.position, (0.2, 0.0, 0.1), atol=1e-6)
+
+
+def test_dropped_toggle_shows_them_grey(scene):
+    scene.apply(make_frame(1.0))
+    scene._gui_show_dropped.value = True
+    scene.apply(make_frame(1.0))  # same scan, but the toggle changed: resent
+    nodes = scene._scanners["horizontal"]
+    assert nodes.points.points.shape == (50, 3)
+    grey = (nodes.points.colors == np.array([95, 95, 95], np.uint8)).all(axis=1)
+    assert grey.sum() == 10
+
+
+def test_unchanged_scan_is_not_resent(scene):
+    scene.apply(make_frame(1.0))
+    nodes = scene._scanners["horizontal"]
+    sent = nodes.points.points
+    scene.apply(make_frame(1.0))
+    assert nodes.points.points is sent
+
+
+def test_thread_applies_submitted_frames(scene):
+    for k in range(5):
+        scene.listener("scene", make_frame(1.0 + k * 0.01))
+        scene.listener("output", {"t": 1.0})  # other kinds are ignored
+    deadline = time.monotonic() + 3.0
+    while scene.frames_applied == 0 and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert scene.frames_applied >= 1
+    assert scene.latest is not None and scene.latest.t == pytest.approx(1.04)
+
+
+def test_pick_nearest_point_to_ray(scene):
+    scene.apply(make_frame(1.0))
+    target = scene._scanners["horizontal"].shown_points[20].astype(float)
+    origin = np.array([-5.0, 0.0, 8.0])
+    p = scene.pick(origin, target - origin)
+    np.testing.assert_allclose(p, target, atol=1e-5)
+    assert scene.pick(origin, np.array([0.0, 0.0, 1.0])) is None  # up into the sky
+
+
+def test_gizmo_drag_writes_moved_box_as_the_unlocked_actor(scene):
+    client = SimpleNamespace(client_id=7, add_notification=lambda **k: None)
+    scene.apply(make_frame(1.0))
+    scene._gui_box.value = scene._gui_box.options[1]
+    scene._on_box_selected()
+    h = scene._box_handles[("horizontal", 0)]
+    # locked: nothing written
+    moved = np.asarray(h.position) + np.array([1.0, 0.0, 0.0])
+    gizmo = SimpleNamespace(position=moved, wxyz=h.wxyz)
+    scene._on_gizmo(SimpleNamespace(phase="start", target=gizmo, client=client))
+    scene._on_gizmo(SimpleNamespace(phase="end", target=gizmo, client=client))
+    assert scene.written == []
+    assert "read-only" in scene._gui_message.content
+    scene._gui_token.value = "good"
+    scene._on_unlock(SimpleNamespace(client=client))
+    scene._on_gizmo(SimpleNamespace(phase="start", target=gizmo, client=client))
+    scene._on_gizmo(SimpleNamespace(phase="end", target=gizmo, client=client))
+    (scanner, boxes, actor), = scene.written
+    assert (scanner, actor) == ("horizontal", "alice")
+    # x moved by 1 m in L, turned into the vessel frame (yaw 2°): sizes kept
+    b = boxes[0]
+    assert b["x_max_m"] - b["x_min_m"] == pytest.approx(13.5)
+    assert b["x_min_m"] == pytest.approx(6.5 + np.cos(np.deg2rad(2.0)), abs=0.02)
+    scene.refuse.append("x_min_m must be at least 0.3 m")
+    scene._on_gizmo(SimpleNamespace(phase="end", target=gizmo, client=client))
+    assert "refused: x_min_m must be at least 0.3 m" in scene._gui_message.content
+
+
+def test_box_placement_round_trips():
+    pos = np.array([0.3, -0.2, 0.1])
+    for axis in ("y", "z"):
+        for frame in ("vessel", "target"):
+            b = dict(BOX, frame=frame)
+            centre, dims, _ = geometry.box_placement(b, axis, pos, 0.3)
+            back = geometry.box_moved_to(b, axis, centre, pos, 0.3)
+            for k in ("x_min_m", "x_max_m", "second_min_m", "second_max_m"):
+                assert back[k] == pytest.approx(b[k], abs=0.01)
+
+
+def test_circle_segments_at_fitted_radius():
+    seg = geometry.circle_segments(np.array([[1, 2, 3, 0.5, 0, 0, 1]], np.float32), n=16)
+    r = np.linalg.norm(seg[:, 0, :] - np.array([1, 2, 3]), axis=1)
+    np.testing.assert_allclose(r, 0.5, atol=1e-5)
