@@ -168,3 +168,21 @@ def stern_outline(*, beam_m: float = 8.0, length_m: float = 12.0, lru_setback_m:
     ]
     pts = np.array([(x, y, z) for x, y in corners], dtype=np.float32)
     return np.stack([pts[:-1], pts[1:]], axis=1)
+
+
+def plane_coordinates(
+    points_l: NDArray[np.floating], axis: str, pos_b: NDArray[np.float64], yaw: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """A scanner's points in the two box frames, as (N, 2) arrays of (x, second):
+    "vessel" (relative to B's origin, heading removed for a horizontal scanner, as
+    lru_core.preprocess tests its boxes) and "target" (L itself)."""
+    p = np.asarray(points_l, dtype=np.float64).reshape(-1, 3)
+    k = 1 if axis == "y" else 2
+    target = p[:, [0, k]]
+    d = p - pos_b
+    if axis == "y":
+        c, s = math.cos(yaw), math.sin(yaw)
+        vessel = np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]], axis=1)
+    else:
+        vessel = d[:, [0, 2]]
+    return vessel, target

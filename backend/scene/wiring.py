@@ -18,21 +18,48 @@ from .server import ConsoleScene, SceneCallbacks
 log = logging.getLogger(__name__)
 
 
-def _authorize(ctx: Any):
-    def authorize(token: str) -> str | None:
+class _Principals:
+    """Who unlocked the 3-D view: actor name → the backend's Principal (for the routes)."""
+
+    def __init__(self, ctx: Any) -> None:
+        self.ctx = ctx
+        self.by_actor: dict[str, Any] = {}
+
+    def authorize(self, token: str) -> str | None:
         from backend.core.auth import Role, verify_token
 
-        who = verify_token(ctx.store, token)
-        return who.actor if who is not None and who.at_least(Role.operator) else None
+        who = verify_token(self.ctx.store, token)
+        if who is None or not who.at_least(Role.operator):
+            return None
+        self.by_actor[who.actor] = who
+        return who.actor
 
-    return authorize
+
+def _refusal(err: Exception) -> str:
+    """The sentence of an HTTPException or a validation error, as the panel shows it."""
+    detail = getattr(err, "detail", None)
+    if isinstance(detail, str):
+        return detail
+    errors = detail if isinstance(detail, list) else getattr(err, "errors", lambda: None)()
+    if isinstance(errors, list):
+        return "; ".join(
+            ".".join(str(p) for p in e.get("loc", ()) if p != "body") + ": " + str(e.get("msg"))
+            for e in errors
+        )
+    return str(err)
 
 
-def _write_boxes(ctx: Any):
+def _write_boxes(ctx: Any, principals: _Principals):
     def write(scanner: str, boxes: list[dict[str, Any]], actor: str) -> Any:
-        from backend.core import boxes as boxes_core
+        # The very function PUT /api/v1/boxes runs: same validation, command, store, event.
+        from backend.api.routes.boxes import put_boxes
+        from backend.models import BoxesIn
 
-        return boxes_core.apply_boxes(ctx, scanner, boxes, actor=actor)
+        try:
+            body = BoxesIn(scanner=scanner, boxes=boxes)
+            return put_boxes(body, who=principals.by_actor[actor], ctx=ctx)
+        except Exception as err:
+            raise ValueError(_refusal(err)) from None
 
     return write
 
@@ -64,20 +91,23 @@ def scene_projections(config: Any) -> dict[str, str]:
     return out
 
 
-def start_scene(ctx: Any) -> ConsoleScene:
-    """Start the viser scene for the console context ``ctx`` and subscribe it to the session.
+def start_scene(app_state: Any) -> ConsoleScene:
+    """Start the viser scene for the console (``app.state``, whose ``console`` is the
+    ConsoleContext, or the context itself) and subscribe it to the session.
 
     Sets ``ctx.scene`` and ``ctx.viser_port``; the lifespan calls ``ctx.scene.stop()``.
     """
+    ctx = getattr(app_state, "console", app_state)
+    principals = _Principals(ctx)
     config = ctx.settings.config
     scene_cfg: ConsoleSceneConfig = config.console.scene
     scene = ConsoleScene(
         scene_cfg,
         host=ctx.settings.bind_host,
         callbacks=SceneCallbacks(
-            write_boxes=_write_boxes(ctx),
+            write_boxes=_write_boxes(ctx, principals),
             set_landing_point=_set_landing_point(ctx),
-            authorize=_authorize(ctx),
+            authorize=principals.authorize,
         ),
         projections=scene_projections(config),
     )

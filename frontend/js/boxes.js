@@ -260,11 +260,14 @@ export class BoxEditor {
     ctx.strokeStyle = css.getPropertyValue("--fg-dim");
     ctx.beginPath(); ctx.arc(ox, oy, 4, 0, 2 * Math.PI); ctx.stroke();
     // points
-    ctx.fillStyle = css.getPropertyValue("--canvas-point");
-    for (const [a, b] of this.framePoints()) {
+    // points: kept ones in the point colour, dropped ones (outside the boxes) dim
+    const cls = (this.points && this.points.point_class) || [];
+    const kept = css.getPropertyValue("--canvas-point"), dropped = css.getPropertyValue("--fg-dim");
+    this.framePoints().forEach(([a, b], i) => {
       const [x, y] = this.toCanvas(a, b);
-      ctx.fillRect(x - 1, y - 1, 2, 2);
-    }
+      ctx.fillStyle = cls[i] === 0 ? dropped : kept;
+      ctx.fillRect(x - 1, y - 1, cls[i] === 2 ? 3 : 2, cls[i] === 2 ? 3 : 2);
+    });
     // boxes of the shown frame
     this.boxes.forEach((bx, i) => {
       if (bx.frame !== this.el.view.value) return;

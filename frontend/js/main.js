@@ -134,7 +134,8 @@ function renderReplay(s) {
   const r = s.replay || (typeof s.source === "object" ? s.source : null) || {};
   const seek = document.getElementById("replay-seek");
   if (typeof r.duration_s === "number") seek.max = String(r.duration_s);
-  const t = typeof r.t === "number" ? r.t : typeof r.position_s === "number" ? r.position_s : null;
+  let t = typeof r.t === "number" ? r.t : typeof r.position_s === "number" ? r.position_s : null;
+  if (t === null && isReplay && latestPose && typeof latestPose.t === "number") t = latestPose.t;
   if (t !== null && document.activeElement !== seek) seek.value = String(t);
   document.getElementById("replay-time").textContent = t !== null ? `${t.toFixed(1)} s${r.paused ? " (paused)" : ""}` : "—";
 }
@@ -208,7 +209,7 @@ const stream = new Stream({
     }
     wasOpen = open;
   },
-}, { channels: "pose,status,event" });
+}, { channels: "pose,status,events" });
 
 async function pollStatus() {
   try {
