@@ -156,7 +156,6 @@ export class BoxEditor {
     const list = this.el.list;
     list.innerHTML = "";
     const second = this.secondAxis();
-    const canEdit = this.auth.can("operator");
     this.boxes.forEach((b, i) => {
       const item = document.createElement("div");
       item.className = "box-item" + (i === this.selected ? " selected" : "");
@@ -208,7 +207,7 @@ export class BoxEditor {
       list.appendChild(item);
     });
     this.el.apply.textContent = this.dirty[this.scanner] ? "apply ●" : "apply";
-    if (canEdit) this.el.apply.disabled = !this.dirty[this.scanner];
+    this.auth.setReason("box-apply", this.dirty[this.scanner] ? "" : "no unsaved changes to apply");
     this.renderCanvas();
   }
 

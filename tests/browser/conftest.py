@@ -1,0 +1,53 @@
+"""Browser tests: a REAL console (``lru console`` in a uvicorn subprocess on 127.0.0.1, on the
+simulator) driven by Debian's chromium through Playwright.
+
+One console per test module (it takes a few seconds to reach OK); every page gets a route
+interceptor that fails the test on any request to a host other than 127.0.0.1, and a console
+listener that collects JS errors.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+from console_harness import CHROMIUM, CHROMIUM_ARGS, Console, open_page
+
+if not Path(CHROMIUM).exists():  # pragma: no cover - `make test` installs it
+    pytest.skip("Debian chromium missing (make browser)", allow_module_level=True)
+
+
+@pytest.fixture(scope="module")
+def console(tmp_path_factory) -> Iterator[Console]:
+    c = Console(tmp_path_factory.mktemp("console"))
+    c.start()
+    yield c
+    c.stop()
+
+
+@pytest.fixture(scope="session")
+def browser():
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+        yield b
+        b.close()
+
+
+@pytest.fixture
+def page_of(browser, console):
+    opened = []
+
+    def make(**kw):
+        ctx, page, probe = open_page(browser, console.url + "/", **kw)
+        opened.append(ctx)
+        return page, probe
+
+    yield make
+    for ctx in opened:
+        ctx.close()
+
+

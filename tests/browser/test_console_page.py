@@ -1,0 +1,286 @@
+"""The operator page in a real chromium against a real console on the simulator (issue 9,
+tests 1-6, 8 and 9's measurement). One console serves the whole module."""
+
+from __future__ import annotations
+
+import io
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from PIL import Image
+
+from console_harness import LRU, login, wait_until
+
+READOUTS = ["x", "y", "z", "roll", "pitch", "yaw"]
+
+
+def wait_live(page, timeout_ms: int = 15000) -> None:
+    page.wait_for_function("() => window.__lru && window.__lru.stream.live", timeout=timeout_ms)
+
+
+def pixels(png: bytes) -> np.ndarray:
+    return np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=np.float64)
+
+
+def luminance(css_rgb: str) -> float:
+    """Relative luminance (0 black .. 1 white) of a CSS rgb()/rgba() string."""
+    nums = [float(v) for v in css_rgb[css_rgb.index("(") + 1:-1].split(",")[:3]]
+    lin = [(c / 255) / 12.92 if c / 255 <= 0.04045 else ((c / 255 + 0.055) / 1.055) ** 2.4
+           for c in nums]
+    return 0.2126 * lin[0] + 0.7152 * lin[1] + 0.0722 * lin[2]
+
+
+def api(page, method: str, path: str, body=None) -> dict:
+    """A request from inside the page (its cookie, its Origin): {status, body}."""
+    return page.evaluate(
+        """async ([method, path, body]) => {
+            const init = {method, headers: {}};
+            if (body !== null) { init.headers['Content-Type'] = 'application/json'; init.body = JSON.stringify(body); }
+            const r = await fetch('/api/v1' + path, init);
+            const t = await r.text();
+            let b = null; try { b = JSON.parse(t); } catch (e) { b = t; }
+            return {status: r.status, body: b};
+        }""",
+        [method, path, body],
+    )
+
+
+def test_page_loads_offline_without_console_errors(page_of):
+    page, probe = page_of()
+    sockets: list[str] = []
+    page.on("websocket", lambda ws: sockets.append(ws.url))
+    wait_live(page)
+    page.wait_for_function(
+        "() => document.querySelector('[data-testid=status]').dataset.status !== 'UNKNOWN'")
+    # the 3-D view loads its own assets and socket; give it time to fetch everything
+    page.frame_locator("[data-testid=scene-frame]").locator("canvas").first.wait_for(timeout=15000)
+    time.sleep(1.0)
+    probe.check()
+    assert all(u.startswith("ws://127.0.0.1:") for u in sockets), sockets
+    for tid in ("status", "readout-x", "readout-yaw", "record-start", "record-stop",
+                "recordings-list", "box-editor", "scene-frame", "connection-banner", "login",
+                "palette"):
+        assert page.get_by_test_id(tid).count() == 1, tid
+    assert page.get_by_test_id("connection-banner").is_hidden()
+
+
+def test_readouts_change_and_strip_charts_draw(page_of):
+    page, probe = page_of()
+    wait_live(page)
+    read = lambda: [page.get_by_test_id(f"readout-{a}").inner_text() for a in READOUTS]  # noqa: E731
+    first = wait_until(lambda: (v := read()) and all(t != "—" for t in v) and v, 5.0)
+    assert first, read()
+    chart = page.get_by_test_id("chart-z")
+    shot0 = pixels(chart.screenshot())
+    changed = wait_until(lambda: read() != first, 2.0)
+    assert changed, f"readouts did not change in 2 s: {first}"
+    # the heave readout is a signed number in cm
+    assert read()[2][0] in "+−" and float(read()[2][1:]) >= 0
+    time.sleep(0.5)
+    shot1 = pixels(chart.screenshot())
+    assert shot1.std() > 2.0, "heave chart is blank"
+    assert np.abs(shot1 - shot0).mean() > 0.05, "heave chart did not redraw"
+    hover = page.locator(".readout[data-axis=pitch]").get_attribute("title")
+    assert "bow" in hover and "DOWN" in hover  # the sign convention on hover
+    probe.check()
+
+
+def test_viser_iframe_renders_webgl(page_of):
+    page, probe = page_of()
+    wait_live(page)
+    frame = page.frame_locator("[data-testid=scene-frame]")
+    frame.locator("canvas").first.wait_for(timeout=15000)
+    # viser's client is up, and the scene's points arrive at the scene rate
+    shot = wait_until(
+        lambda: (p := pixels(page.get_by_test_id("scene-frame").screenshot())).std() > 4.0 and p,
+        10.0, 0.5)
+    assert shot is not False and shot is not None, "the 3-D view stayed blank"
+    probe.check()
+
+
+def test_recording_start_stop_download_and_replay(page_of, console, tmp_path):
+    page, probe = page_of()
+    wait_live(page)
+    login(page, console.token)
+    page.get_by_test_id("tab-recordings").click()
+    start = page.get_by_test_id("record-start")
+    page.wait_for_function("() => !document.querySelector('[data-testid=record-start]').disabled")
+    page.get_by_test_id("record-name").fill("browser test")
+    page.get_by_test_id("record-note").fill("started from the page")
+    start.click()
+    page.wait_for_function(
+        "() => !document.querySelector('[data-testid=record-stop]').disabled", timeout=5000)
+    page.wait_for_function(
+        "() => /recording/.test(document.querySelector('[data-testid=recordings-list]').innerText)",
+        timeout=5000)
+    time.sleep(3.0)
+    page.get_by_test_id("record-stop").click()
+    page.wait_for_function(
+        "() => /complete/.test(document.querySelector('[data-testid=recordings-list]').innerText)",
+        timeout=10000)
+    row = page.get_by_test_id("recordings-list").locator("tr", has_text="browser test")
+    assert row.count() == 1
+    assert "started from the page" in row.inner_text()
+    with page.expect_download() as dl:
+        row.get_by_text("download").click()
+    path = tmp_path / "downloaded.sqlite"
+    dl.value.save_as(path)
+    assert path.stat().st_size > 0
+    out = tmp_path / "poses.csv"
+    res = subprocess.run([str(LRU), "replay", str(path), "--out", str(out)],
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert len(out.read_text().splitlines()) > 10
+    probe.check()
+
+
+def _landmark_region(page, scanner: str):
+    """A small region of the vessel-frame top view holding landmark inliers, with margin."""
+    pts = api(page, "GET", f"/scene/points?scanner={scanner}")["body"]
+    v = np.array(pts["vessel"], dtype=float).reshape(-1, 2)
+    cls = np.array(pts["point_class"])
+    lm = v[cls == 2] if (cls == 2).sum() >= 10 else v[cls == 1]
+    assert lm.shape[0] >= 10, "no landmark points to blank"
+    # the densest 2 m x 2 m neighbourhood of landmark points
+    counts = [(np.abs(lm - p) < 1.0).all(axis=1).sum() for p in lm]
+    c = lm[int(np.argmax(counts))]
+    return c - 1.0, c + 1.0
+
+
+def test_blanking_box_drawn_in_the_editor_drops_points(page_of, console):
+    page, probe = page_of()
+    wait_live(page)
+    login(page, console.token)
+    before_boxes = api(page, "GET", "/boxes")["body"]["scanners"]
+    scanner = "horizontal" if "horizontal" in before_boxes else sorted(before_boxes)[0]
+    page.get_by_test_id("tab-boxes").click()
+    page.get_by_test_id("box-scanner").select_option(scanner)
+    page.get_by_test_id("box-view-frame").select_option("vessel")
+    page.get_by_test_id("box-draw-kind").select_option("exclude")
+    page.wait_for_function("() => window.__lru.boxes.points && window.__lru.boxes.points.vessel.length > 0")
+    lo, hi = _landmark_region(page, scanner)
+    dropped0 = console_dropped(page, scanner)
+    # drag from one corner of the region to the other on the top view
+    corners = page.evaluate(
+        """([a0, b0, a1, b1]) => {
+            const ed = window.__lru.boxes; ed.view = null; ed.renderCanvas();
+            const c = document.querySelector('[data-testid=box-canvas]').getBoundingClientRect();
+            const k = c.width / ed.el.canvas.width;
+            const p = ed.toCanvas(a0, b0), q = ed.toCanvas(a1, b1);
+            return [c.left + p[0] * k, c.top + p[1] * k, c.left + q[0] * k, c.top + q[1] * k];
+        }""",
+        [lo[0], lo[1], hi[0], hi[1]],
+    )
+    page.mouse.move(corners[0], corners[1])
+    page.mouse.down()
+    page.mouse.move((corners[0] + corners[2]) / 2, (corners[1] + corners[3]) / 2, steps=4)
+    page.mouse.move(corners[2], corners[3], steps=4)
+    page.mouse.up()
+    n_before = len(before_boxes[scanner])
+    assert page.get_by_test_id(f"box-{n_before}-kind").input_value() == "exclude"
+    page.get_by_test_id("box-apply").click()
+    page.wait_for_function(
+        "() => /applied/.test(document.querySelector('[data-testid=box-message]').innerText)",
+        timeout=5000)
+    assert wait_until(lambda: console_dropped(page, scanner) > dropped0 + 5, 8.0), (
+        f"dropped points stayed at {console_dropped(page, scanner)} (before {dropped0})")
+    page.get_by_test_id("tab-events").click()
+    page.wait_for_function(
+        "() => [...document.querySelectorAll('[data-testid=event-log] li')]"
+        ".some(li => li.dataset.kind === 'boxes' && /exclude/.test(li.innerText))",
+        timeout=5000)
+    # the status bar shows the counts too
+    shown = page.get_by_test_id(f"points-{scanner}").get_attribute("data-dropped")
+    assert int(shown) > dropped0
+    res = api(page, "PUT", "/boxes", {"scanner": scanner, "boxes": before_boxes[scanner]})
+    assert res["status"] == 200, res
+    probe.check()
+
+
+def console_dropped(page, scanner: str) -> int:
+    st = api(page, "GET", "/status")["body"]
+    return int(st.get("points", {}).get(scanner, {}).get("dropped", 0))
+
+
+def test_writes_without_login_are_refused_and_say_why(page_of, console):
+    page, probe = page_of(ignore_errors=("401",))
+    wait_live(page)
+    assert "read-only" in page.get_by_test_id("login-state").inner_text()
+    page.get_by_test_id("tab-recordings").click()
+    start = page.get_by_test_id("record-start")
+    assert start.is_disabled()
+    assert "log in" in start.get_attribute("title")
+    apply = page.get_by_test_id("box-apply")
+    assert apply.is_disabled() and "log in" in apply.get_attribute("title")
+    # the backend refuses a write without login, whatever the page does
+    boxes = api(page, "GET", "/boxes")["body"]["scanners"]
+    scanner = sorted(boxes)[0]
+    res = api(page, "PUT", "/boxes", {"scanner": scanner, "boxes": boxes[scanner]})
+    assert res["status"] == 401, res
+    # a wrong token is refused with the backend's message
+    page.get_by_test_id("login-token").fill("not-a-token")
+    page.get_by_test_id("login-submit").click()
+    page.wait_for_function("() => document.querySelector('[data-testid=login-error]').innerText.length > 0")
+    assert "token" in page.get_by_test_id("login-error").inner_text()
+    login(page, console.token)
+    page.wait_for_function("() => !document.querySelector('[data-testid=record-start]').disabled")
+    assert start.get_attribute("title") == ""
+    # the operator still may not switch the output gate, and the button says so
+    gate = page.get_by_test_id("gate-toggle")
+    assert gate.is_disabled() and "needs control" in gate.get_attribute("title")
+    # the login survives a reload (HttpOnly cookie)
+    page.reload()
+    page.wait_for_function(
+        "() => document.querySelector('[data-testid=login-state]').dataset.role === 'operator'",
+        timeout=5000)
+    probe.check()
+
+
+def test_palette_switch_changes_luminance_and_survives_reload(page_of):
+    page, probe = page_of()
+    wait_live(page)
+    bg = lambda: luminance(page.evaluate("getComputedStyle(document.body).backgroundColor"))  # noqa: E731
+    palette = page.get_by_test_id("palette")
+    palette.select_option("day")
+    day = bg()
+    palette.select_option("night")
+    night = bg()
+    assert day > 0.5 > 0.02 > night, (day, night)
+    # night: no element has a bright background
+    brightest = page.evaluate(
+        """() => Math.max(...[...document.querySelectorAll('body *')].map(e => {
+            const c = getComputedStyle(e).backgroundColor.match(/[\\d.]+/g);
+            if (!c || (c.length > 3 && Number(c[3]) === 0)) return 0;
+            const [r, g, b] = c.slice(0, 3).map(Number);
+            return (0.2126 * r + 0.7152 * g + 0.0722 * b) / 255;
+        }))""")
+    assert brightest < 0.35, f"a bright background at night ({brightest:.2f})"
+    page.reload()
+    wait_live(page)
+    assert palette.input_value() == "night"
+    assert abs(bg() - night) < 1e-6
+    palette.select_option("dusk")
+    page.reload()
+    assert palette.input_value() == "dusk"
+    assert night < bg() < day
+    probe.check()
+
+
+def test_frame_time_is_measured(page_of):
+    """Issue 9 test 9: rAF frame times with the 100 Hz stream, printed (the 50 ms bar is
+    scripts/bench_browser.py's, not asserted here)."""
+    page, probe = page_of()
+    wait_live(page)
+    page.evaluate("window.__lruFrameTimes.length = 0")
+    time.sleep(3.0)
+    ft = np.array(page.evaluate("window.__lruFrameTimes"), dtype=float)
+    frames = page.evaluate("window.__lru.stream.frames")
+    assert ft.size > 10 and frames > 100
+    print(f"\nrAF frame time over 3 s: p50 {np.percentile(ft, 50):.1f} ms, "
+          f"p95 {np.percentile(ft, 95):.1f} ms, {ft.size} frames; {frames} stream frames",
+          file=sys.stderr)
+    probe.check()

@@ -1,0 +1,47 @@
+"""Issue 9 test 7: kill the console's web process under an open page: within 1 s the banner
+says "connection lost" and every value greys out; restart it and the same page (no reload)
+recovers by itself. Its own console, since it kills it."""
+
+from __future__ import annotations
+
+import time
+
+from console_harness import wait_until
+
+STALE_CHECK = """() => {
+    const stale = getComputedStyle(document.documentElement).getPropertyValue('--stale').trim();
+    const probe = document.createElement('span'); probe.style.color = stale;
+    document.body.appendChild(probe);
+    const want = getComputedStyle(probe).color; probe.remove();
+    const ids = ['readout-x','readout-y','readout-z','readout-roll','readout-pitch','readout-yaw'];
+    return ids.every(id => getComputedStyle(document.getElementById(id)).color === want)
+        && getComputedStyle(document.querySelector('[data-testid=status]')).color === want;
+}"""
+
+
+def test_backend_killed_then_restarted(page_of, console):
+    page, probe = page_of(ignore_errors=("ERR_CONNECTION_REFUSED", "WebSocket", "Failed to load"))
+    page.wait_for_function("() => window.__lru && window.__lru.stream.live", timeout=15000)
+    page.evaluate("window.__sameDocument = 'yes'")
+    banner = page.get_by_test_id("connection-banner")
+    assert banner.is_hidden()
+    assert not page.evaluate(STALE_CHECK)
+
+    console.kill_web()
+    t_kill = time.monotonic()
+    banner.wait_for(state="visible", timeout=1000)
+    t_banner = time.monotonic() - t_kill
+    assert "connection lost" in banner.inner_text()
+    assert page.evaluate(STALE_CHECK), "values did not grey out"
+    print(f"\nbanner {t_banner * 1000:.0f} ms after SIGKILL of the web process")
+
+    console.start()
+    banner.wait_for(state="hidden", timeout=15000)
+    assert page.evaluate("window.__sameDocument") == "yes"  # recovered without a reload
+    z0 = page.get_by_test_id("readout-z").inner_text()
+    assert wait_until(lambda: page.get_by_test_id("readout-z").inner_text() != z0, 3.0)
+    assert not page.evaluate(STALE_CHECK)
+    # the 3-D view follows the new viser port
+    port = page.evaluate("fetch('/api/v1/scene').then(r => r.json()).then(j => j.viser_port)")
+    assert wait_until(lambda: str(port) in page.get_by_test_id("scene-frame").get_attribute("src"), 5.0)
+    assert probe.foreign == []
