@@ -103,8 +103,8 @@ class _ScannerNodes:
         base = f"/scans/{name}"
         self.points = server.scene.add_point_cloud(
             f"{base}/points", points=np.zeros((1, 3), np.float32),
-            colors=np.zeros((1, 3), np.uint8), point_size=0.06, precision="float32",
-            point_shape="circle", visible=False,
+            colors=np.zeros((1, 3), np.uint8), point_size=0.18, precision="float32",
+            point_shape="circle", point_shading="flat", visible=False,
         )
         self.lines = server.scene.add_line_segments(
             f"{base}/lines", points=np.zeros((1, 2, 3), np.float32), colors=colour,
@@ -181,6 +181,7 @@ class ConsoleScene:
         self.server.gui.configure_theme(
             dark_mode=True, show_share_button=False, show_logo=False, control_width="medium"
         )
+        self.server.gui.main_panel.minimize()  # the panel iframe is small: scene first
         self.server.scene.set_up_direction("+z")
         self._build_static()
         self._build_gui()

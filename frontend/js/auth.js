@@ -64,9 +64,11 @@ export class Auth {
     const st = this.el.state;
     if (role) {
       st.textContent = `${name || "logged in"} · ${role}`;
+      st.title = `logged in as ${name || "?"} with role ${role}`;
       st.dataset.role = role;
     } else {
-      st.textContent = "read-only: log in to change anything";
+      st.textContent = "read-only";
+      st.title = "Read-only: log in with an operator token to change boxes, recordings or replay";
       delete st.dataset.role;
     }
     this.el.form.hidden = !!role;

@@ -182,7 +182,7 @@ export class BoxEditor {
       fields.className = "fields";
       for (const f of FIELDS) {
         const lab = document.createElement("label");
-        lab.textContent = f.replace("second", second).replace("_m", "") + " m";
+        lab.textContent = f.replace(/_m$/, "").replace("second", second).replace("_", " ") + ", m";
         const inp = document.createElement("input");
         inp.type = "number";
         inp.step = "0.1";

@@ -155,9 +155,12 @@ document.getElementById("replay-speed").addEventListener("change", (e) => replay
 document.getElementById("replay-seek").addEventListener("change", (e) => replay("seek", { t: Number(e.target.value) }));
 
 // ---- 3-D view ----
+// ?scene=0 leaves the 3-D view out (a slow laptop without a GPU, or tests that do not look at it).
+const sceneWanted = new URLSearchParams(location.search).get("scene") !== "0";
 async function loadScene() {
   const frame = document.getElementById("scene-frame");
   const note = document.getElementById("scene-note");
+  if (!sceneWanted) { note.hidden = false; note.textContent = "3-D view off (?scene=0)"; return; }
   try {
     const s = await get("/scene");
     const port = s.viser_port;

@@ -81,10 +81,15 @@ export class Stream {
   }
 
   _watch() {
+    // A late tick means this page's main thread was busy: frames may be queued unread, so
+    // judge staleness on the next tick instead of raising a false alarm.
+    const now = performance.now();
+    const late = this._lastWatch !== undefined && now - this._lastWatch > 250;
+    this._lastWatch = now;
     const open = this.ws !== null && this.ws.readyState === WebSocket.OPEN;
     if (!open) {
       this._setLive(false, this.attempt > 0 || this.lastPoseAt > -Infinity ? "connection lost" : "connecting");
-    } else if (performance.now() - this.lastPoseAt > STALE_AFTER_MS) {
+    } else if (now - this.lastPoseAt > STALE_AFTER_MS && !late) {
       this._setLive(false, "no data from the LRU");
     } else {
       this._setLive(true, "");

@@ -41,8 +41,11 @@ def browser():
 def page_of(browser, console):
     opened = []
 
-    def make(**kw):
-        ctx, page, probe = open_page(browser, console.url + "/", **kw)
+    def make(*, scene: bool = False, **kw):
+        # The 3-D view (WebGL on SwiftShader) costs much CPU: only the tests that look at it
+        # load it.
+        url = console.url + ("/" if scene else "/?scene=0")
+        ctx, page, probe = open_page(browser, url, **kw)
         opened.append(ctx)
         return page, probe
 

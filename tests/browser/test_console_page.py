@@ -50,7 +50,7 @@ def api(page, method: str, path: str, body=None) -> dict:
 
 
 def test_page_loads_offline_without_console_errors(page_of):
-    page, probe = page_of()
+    page, probe = page_of(scene=True)
     sockets: list[str] = []
     page.on("websocket", lambda ws: sockets.append(ws.url))
     wait_live(page)
@@ -90,7 +90,7 @@ def test_readouts_change_and_strip_charts_draw(page_of):
 
 
 def test_viser_iframe_renders_webgl(page_of):
-    page, probe = page_of()
+    page, probe = page_of(scene=True)
     wait_live(page)
     frame = page.frame_locator("[data-testid=scene-frame]")
     frame.locator("canvas").first.wait_for(timeout=15000)
