@@ -35,6 +35,12 @@ export class Auth {
       this.set(me && me.role ? me.role : null, me && me.name);
     } catch (e) {
       if (e.status === 0) return; // no connection: keep what we know
+      if (e.status === 401) {
+        // An expired login cookie makes every request 401: drop it (HttpOnly: the server must).
+        try { await post("/auth/logout"); } catch (e2) { /* nothing more to do */ }
+        this.log.local("login", `${e.message}`, "warning");
+        this.el.error.textContent = e.message;
+      }
       this.set(null, null);
     }
   }

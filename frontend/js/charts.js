@@ -81,12 +81,12 @@ export class StripCharts {
         axes: [
           {
             stroke: axisColor, grid: { stroke: grid, width: 1 }, ticks: { show: false }, size: 18,
-            font: "11px system-ui, sans-serif",
+            font: "12px system-ui, sans-serif",
             values: (u, splits) => splits.map((v) => (this.lastT === null ? "" : `${Math.round(v - this.lastT)}`)),
           },
           {
             stroke: axisColor, grid: { stroke: grid, width: 1 }, ticks: { show: false }, size: 50,
-            font: "11px system-ui, sans-serif",
+            font: "12px system-ui, sans-serif",
           },
         ],
         series: [{}, { stroke, width: 1.5, points: { show: false } }],

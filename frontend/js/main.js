@@ -94,7 +94,6 @@ function renderStatus() {
 
   const pts = document.getElementById("points");
   const p = s.points || {};
-  pts.textContent = Object.entries(p).map(([k, v]) => `${k} ${v.kept}/${v.dropped}`).join("  ");
   pts.innerHTML = Object.entries(p)
     .map(([k, v]) => `<span data-testid="points-${k}" data-kept="${v.kept}" data-dropped="${v.dropped}">${k}: ${v.kept} kept, ${v.dropped} dropped</span>`)
     .join("<br>");
@@ -197,7 +196,8 @@ const stream = new Stream({
     banner.hidden = live;
     banner.textContent = why || "connection lost";
   },
-  onSocket(open) {
+  onSocket(open, code) {
+    if (!open && code === 1008) auth.refresh(); // refused upgrade: an expired login?
     linkEl.dataset.state = open ? "open" : "closed";
     linkEl.querySelector(".link-text").textContent = open ? "backend connected" : "backend not connected";
     if (open && !wasOpen) {

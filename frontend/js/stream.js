@@ -50,10 +50,10 @@ export class Stream {
     };
     ws.onmessage = (ev) => this._message(ev.data);
     ws.onerror = () => { /* onclose follows and retries */ };
-    ws.onclose = () => {
+    ws.onclose = (ev) => {
       if (this.ws !== ws) return;
       this.ws = null;
-      this.h.onSocket(false);
+      this.h.onSocket(false, ev.code, ev.reason);
       this._setLive(false, "connection lost");
       this._retry();
     };

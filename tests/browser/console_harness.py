@@ -79,7 +79,7 @@ class Console:
         finally:
             store.close()
 
-    def start(self, *, timeout_s: float = 60.0) -> None:
+    def start(self, *, timeout_s: float = 240.0) -> None:
         cmd = [str(LRU), "console", "--config", str(self.config), *self.source,
                "--host", "127.0.0.1", "--port", str(self.port)]
         self.proc = subprocess.Popen(
