@@ -154,3 +154,27 @@ def test_circle_segments_at_fitted_radius():
     seg = geometry.circle_segments(np.array([[1, 2, 3, 0.5, 0, 0, 1]], np.float32), n=16)
     r = np.linalg.norm(seg[:, 0, :] - np.array([1, 2, 3]), axis=1)
     np.testing.assert_allclose(r, 0.5, atol=1e-5)
+
+
+def test_gangway_view_draws_a_solution_and_hides_without_one(scene):
+    from backend.scene.gangway import gangway_segments
+
+    sol = {"base_b": [1.0, 0.0, 2.0], "slew_deg": 90.0, "luff_deg": 0.0, "telescope_m": 8.0}
+    base, tip = gangway_segments(sol)
+    np.testing.assert_allclose(tip, (1.0, 8.0, 2.0), atol=1e-9)  # slewed to port
+    scene.gangway.update(sol)
+    assert scene.gangway._boom.visible and scene.gangway._tip.visible
+    np.testing.assert_allclose(scene.gangway._tip.position, (1.0, 8.0, 2.0), atol=1e-6)
+    scene.gangway.update(None)
+    assert not scene.gangway._boom.visible
+
+
+def test_refusal_sentences_name_the_field():
+    from fastapi import HTTPException
+
+    from backend.scene.wiring import _refusal
+
+    assert _refusal(HTTPException(409, "boxes of horizontal not applied: busy")) == (
+        "boxes of horizontal not applied: busy")
+    err = HTTPException(422, [{"loc": ["body", "boxes", 0, "x_min_m"], "msg": "too small"}])
+    assert _refusal(err) == "boxes.0.x_min_m: too small"
