@@ -28,11 +28,14 @@ export function errorMessage(body, status) {
   return `HTTP ${status}`;
 }
 
-/** The field paths a 422 names, e.g. ["boxes.0.x_min_m"]. */
+/** The fields a 422 names with their messages, e.g. [{path: "boxes.0.x_min_m", msg}]. */
 export function errorFields(err) {
   const d = err && err.detail && err.detail.detail;
   if (!Array.isArray(d)) return [];
-  return d.map((e) => (Array.isArray(e.loc) ? e.loc.filter((p) => p !== "body").join(".") : ""));
+  return d.map((e) => ({
+    path: Array.isArray(e.loc) ? e.loc.filter((p) => p !== "body").join(".") : "",
+    msg: String(e.msg || ""),
+  }));
 }
 
 export async function request(method, path, body) {

@@ -136,9 +136,9 @@ export class BoxEditor {
       else this.setSaved({ ...this.saved, [s]: boxes });
       this.showMessage(`boxes of ${s} applied (${boxes.length})`, false);
     } catch (e) {
-      for (const path of errorFields(e)) {
-        const m = /boxes\.(\d+)\.(\w+)/.exec(path);
-        if (m) this.fieldErrors[`${m[1]}.${m[2]}`] = e.message;
+      for (const { path, msg } of errorFields(e)) {
+        const m = /boxes\.(\d+)(?:\.(\w+))?/.exec(path);
+        if (m) this.fieldErrors[`${m[1]}.${FIELDS.includes(m[2]) ? m[2] : "box"}`] = msg;
       }
       this.showMessage(`refused: ${e.message}`, true);
       this.render();
@@ -193,13 +193,13 @@ export class BoxEditor {
         fields.appendChild(lab);
       }
       item.append(head, fields);
-      for (const f of FIELDS) {
+      for (const f of [...FIELDS, "box"]) {
         const err = this.fieldErrors[`${i}.${f}`];
         if (err) {
           const e = document.createElement("div");
           e.className = "error field-error";
           e.setAttribute("data-testid", `box-${i}-${f}-error`);
-          e.textContent = `${f}: ${err}`;
+          e.textContent = f === "box" ? err : `${f}: ${err}`;
           item.appendChild(e);
         }
       }
