@@ -196,6 +196,15 @@ def test_blanking_box_drawn_in_the_editor_drops_points(page_of, console):
     # the status bar shows the counts too
     shown = page.get_by_test_id(f"points-{scanner}").get_attribute("data-dropped")
     assert int(shown) > dropped0
+    # a refused value shows the backend's message next to its field
+    page.get_by_test_id("tab-boxes").click()
+    page.get_by_test_id(f"box-{n_before}-x_min_m").fill("95")
+    page.get_by_test_id(f"box-{n_before}-x_min_m").dispatch_event("change")
+    page.get_by_test_id("box-apply").click()
+    err = page.locator(f"[data-testid^='box-{n_before}-'][data-testid$='-error']").first
+    err.wait_for(timeout=5000)
+    assert err.inner_text().strip()
+    assert "refused" in page.get_by_test_id("box-message").inner_text()
     res = api(page, "PUT", "/boxes", {"scanner": scanner, "boxes": before_boxes[scanner]})
     assert res["status"] == 200, res
     probe.check()
