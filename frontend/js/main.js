@@ -62,12 +62,17 @@ function renderReadouts() {
 }
 
 // ---- status bar ----
+const STATUS_RANK = { OK: 0, INITIALISING: 1, DEGRADED: 2, LOST: 3 };
+function worstStatus(...words) {
+  const known = words.filter((w) => w in STATUS_RANK);
+  if (!known.length) return "UNKNOWN";
+  return known.reduce((a, b) => (STATUS_RANK[b] > STATUS_RANK[a] ? b : a));
+}
 const statusEl = document.getElementById("status");
 function renderStatus() {
   const s = latestStatus || {};
-  const word = (latestPose && latestPose.status) || s.status || "UNKNOWN";
-  const link = s.link;
-  const shown = link === "LOST" ? "LOST" : word;
+  // The worse of the pose's status and the real-time process's (which also weighs the sensors).
+  const shown = s.link === "LOST" ? "LOST" : worstStatus((latestPose && latestPose.status), s.status);
   statusEl.dataset.status = shown;
   statusEl.querySelector(".status-word").textContent = shown === "UNKNOWN" ? "—" : shown;
   if (lastStatusWord !== null && lastStatusWord !== shown) {

@@ -69,14 +69,15 @@ export class Stream {
     let msg;
     try { msg = JSON.parse(data); } catch (e) { return; }
     const kind = classify(msg);
+    // Frames are flat objects tagged by "type" (backend/api/stream.py).
     if (kind === "pose") {
       this.lastPoseAt = performance.now();
       this.frames += 1;
-      this.h.onPose(msg.type === "lru.state" ? msg : (msg.data || msg.state || msg));
+      this.h.onPose(msg);
     } else if (kind === "status") {
-      this.h.onStatus(msg.data || msg.status || msg);
+      this.h.onStatus(msg);
     } else if (kind === "event") {
-      this.h.onEvent(msg.data || msg.event || msg);
+      this.h.onEvent(msg);
     }
   }
 
