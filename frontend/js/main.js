@@ -137,11 +137,14 @@ function renderReplay(s) {
   for (const id of ["replay-play", "replay-pause", "replay-speed", "replay-seek"]) auth.setReason(id, why);
   const r = s.replay || (typeof s.source === "object" ? s.source : null) || {};
   const seek = document.getElementById("replay-seek");
+  const speedSel = document.getElementById("replay-speed");
+  if (typeof r.speed === "number" && document.activeElement !== speedSel &&
+      [...speedSel.options].some((o) => Number(o.value) === r.speed)) speedSel.value = String(r.speed);
   if (typeof r.duration_s === "number") seek.max = String(r.duration_s);
   let t = typeof r.t === "number" ? r.t : typeof r.position_s === "number" ? r.position_s : null;
   if (t === null && isReplay && latestPose && typeof latestPose.t === "number") t = latestPose.t;
   if (t !== null && document.activeElement !== seek) seek.value = String(t);
-  document.getElementById("replay-time").textContent = t !== null ? `${t.toFixed(1)} s${r.paused ? " (paused)" : ""}` : "—";
+  document.getElementById("replay-time").textContent = t !== null ? `${t.toFixed(1)}${typeof r.duration_s === "number" ? ` / ${r.duration_s.toFixed(0)}` : ""} s${r.paused ? " (paused)" : ""}` : "—";
 }
 async function replay(action, extra = {}) {
   const msg = document.getElementById("replay-message");

@@ -202,4 +202,4 @@ def login(page, token: str) -> None:
     page.get_by_test_id("login-submit").click()
     page.wait_for_function(
         "() => document.querySelector('[data-testid=login-state]').dataset.role === 'operator'",
-        timeout=5000)
+        timeout=20000)

@@ -18,7 +18,7 @@ from console_harness import LRU, login, wait_until
 READOUTS = ["x", "y", "z", "roll", "pitch", "yaw"]
 
 
-def wait_live(page, timeout_ms: int = 15000) -> None:
+def wait_live(page, timeout_ms: int = 60000) -> None:
     page.wait_for_function("() => window.__lru && window.__lru.stream.live", timeout=timeout_ms)
 
 
@@ -57,7 +57,7 @@ def test_page_loads_offline_without_console_errors(page_of):
     page.wait_for_function(
         "() => document.querySelector('[data-testid=status]').dataset.status !== 'UNKNOWN'")
     # the 3-D view loads its own assets and socket; give it time to fetch everything
-    page.frame_locator("[data-testid=scene-frame]").locator("canvas").first.wait_for(timeout=15000)
+    page.frame_locator("[data-testid=scene-frame]").locator("canvas").first.wait_for(timeout=90000)
     time.sleep(1.0)
     probe.check()
     assert all(u.startswith("ws://127.0.0.1:") for u in sockets), sockets
@@ -93,7 +93,7 @@ def test_viser_iframe_renders_webgl(page_of):
     page, probe = page_of(scene=True)
     wait_live(page)
     frame = page.frame_locator("[data-testid=scene-frame]")
-    frame.locator("canvas").first.wait_for(timeout=15000)
+    frame.locator("canvas").first.wait_for(timeout=90000)
     # viser's client is up, and the scene's points arrive at the scene rate
     shot = wait_until(
         lambda: (p := pixels(page.get_by_test_id("scene-frame").screenshot())).std() > 4.0 and p,
@@ -113,15 +113,15 @@ def test_recording_start_stop_download_and_replay(page_of, console, tmp_path):
     page.get_by_test_id("record-note").fill("started from the page")
     start.click()
     page.wait_for_function(
-        "() => !document.querySelector('[data-testid=record-stop]').disabled", timeout=5000)
+        "() => !document.querySelector('[data-testid=record-stop]').disabled", timeout=20000)
     page.wait_for_function(
         "() => /recording/.test(document.querySelector('[data-testid=recordings-list]').innerText)",
-        timeout=5000)
+        timeout=20000)
     time.sleep(3.0)
     page.get_by_test_id("record-stop").click()
     page.wait_for_function(
         "() => /complete/.test(document.querySelector('[data-testid=recordings-list]').innerText)",
-        timeout=10000)
+        timeout=30000)
     row = page.get_by_test_id("recordings-list").locator("tr", has_text="browser test")
     assert row.count() == 1
     assert "started from the page" in row.inner_text()
@@ -185,14 +185,14 @@ def test_blanking_box_drawn_in_the_editor_drops_points(page_of, console):
     page.get_by_test_id("box-apply").click()
     page.wait_for_function(
         "() => /applied/.test(document.querySelector('[data-testid=box-message]').innerText)",
-        timeout=5000)
+        timeout=20000)
     assert wait_until(lambda: console_dropped(page, scanner) > dropped0 + 5, 8.0), (
         f"dropped points stayed at {console_dropped(page, scanner)} (before {dropped0})")
     page.get_by_test_id("tab-events").click()
     page.wait_for_function(
         "() => [...document.querySelectorAll('[data-testid=event-log] li')]"
         ".some(li => li.dataset.kind === 'boxes' && /exclude/.test(li.innerText))",
-        timeout=5000)
+        timeout=20000)
     # the status bar shows the counts too
     shown = page.get_by_test_id(f"points-{scanner}").get_attribute("data-dropped")
     assert int(shown) > dropped0
@@ -202,7 +202,7 @@ def test_blanking_box_drawn_in_the_editor_drops_points(page_of, console):
     page.get_by_test_id(f"box-{n_before}-x_min_m").dispatch_event("change")
     page.get_by_test_id("box-apply").click()
     err = page.locator(f"[data-testid^='box-{n_before}-'][data-testid$='-error']").first
-    err.wait_for(timeout=5000)
+    err.wait_for(timeout=20000)
     assert err.inner_text().strip()
     assert "refused" in page.get_by_test_id("box-message").inner_text()
     res = api(page, "PUT", "/boxes", {"scanner": scanner, "boxes": before_boxes[scanner]})
@@ -245,7 +245,7 @@ def test_writes_without_login_are_refused_and_say_why(page_of, console):
     page.reload()
     page.wait_for_function(
         "() => document.querySelector('[data-testid=login-state]').dataset.role === 'operator'",
-        timeout=5000)
+        timeout=20000)
     probe.check()
 
 

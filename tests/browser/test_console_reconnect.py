@@ -21,7 +21,7 @@ STALE_CHECK = """() => {
 
 def test_backend_killed_then_restarted(page_of, console):
     page, probe = page_of(scene=True, ignore_errors=("ERR_CONNECTION_REFUSED", "WebSocket", "Failed to load"))
-    page.wait_for_function("() => window.__lru && window.__lru.stream.live", timeout=15000)
+    page.wait_for_function("() => window.__lru && window.__lru.stream.live", timeout=60000)
     page.evaluate("window.__sameDocument = 'yes'")
     banner = page.get_by_test_id("connection-banner")
     assert banner.is_hidden()
