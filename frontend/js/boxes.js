@@ -50,6 +50,8 @@ export class BoxEditor {
     c.addEventListener("pointermove", (e) => this.onMove(e));
     c.addEventListener("pointerup", (e) => this.onUp(e));
     c.addEventListener("pointercancel", (e) => this.onUp(e));
+    c.addEventListener("pointerenter", () => { this.hover = true; });
+    c.addEventListener("pointerleave", () => { this.hover = false; });
     setInterval(() => { if (this.isVisible()) this.refreshPoints(); }, 1000);
   }
 
@@ -251,7 +253,8 @@ export class BoxEditor {
     const c = this.el.canvas;
     const ctx = c.getContext("2d");
     const css = getComputedStyle(document.documentElement);
-    if (!this.view || (!this.drag && this.needsRefit())) this.fitView();
+    // Never move the view under the operator's pointer (aiming or dragging).
+    if (!this.view || (!this.drag && !this.hover && this.needsRefit())) this.fitView();
     ctx.fillStyle = css.getPropertyValue("--canvas-bg");
     ctx.fillRect(0, 0, c.width, c.height);
     // the LRU origin
@@ -300,10 +303,12 @@ export class BoxEditor {
     return [((e.clientX - r.left) * this.el.canvas.width) / r.width, ((e.clientY - r.top) * this.el.canvas.height) / r.height];
   }
 
+  /** The selected box's corner or body under the pointer: only a selected box moves or sizes,
+   * so a drag inside an (unselected) include box draws a new box, e.g. a blanking zone. */
   hit(px, py) {
-    const order = this.boxes.map((_, i) => i).filter((i) => this.boxes[i].frame === this.el.view.value);
-    if (this.selected >= 0) order.sort((a, b) => (a === this.selected ? -1 : b === this.selected ? 1 : 0));
-    for (const i of order) {
+    const sel = this.selected;
+    if (sel < 0 || !this.boxes[sel] || this.boxes[sel].frame !== this.el.view.value) return null;
+    for (const i of [sel]) {
       const b = this.boxes[i];
       const corners = { a0b0: this.toCanvas(b.x_min_m, b.second_min_m), a1b1: this.toCanvas(b.x_max_m, b.second_max_m),
         a0b1: this.toCanvas(b.x_min_m, b.second_max_m), a1b0: this.toCanvas(b.x_max_m, b.second_min_m) };
@@ -314,6 +319,17 @@ export class BoxEditor {
       if (wa >= b.x_min_m && wa <= b.x_max_m && wb >= b.second_min_m && wb <= b.second_max_m) return { i, mode: "move" };
     }
     return null;
+  }
+
+  boxAt(a, b) {
+    let best = -1, bestArea = Infinity;
+    this.boxes.forEach((bx, i) => {
+      if (bx.frame !== this.el.view.value) return;
+      if (a < bx.x_min_m || a > bx.x_max_m || b < bx.second_min_m || b > bx.second_max_m) return;
+      const area = (bx.x_max_m - bx.x_min_m) * (bx.second_max_m - bx.second_min_m);
+      if (area < bestArea) { best = i; bestArea = area; }
+    });
+    return best;
   }
 
   onDown(e) {
@@ -366,8 +382,9 @@ export class BoxEditor {
     if (b.x_min_m > b.x_max_m) [b.x_min_m, b.x_max_m] = [b.x_max_m, b.x_min_m];
     if (b.second_min_m > b.second_max_m) [b.second_min_m, b.second_max_m] = [b.second_max_m, b.second_min_m];
     if (d.mode === "draw" && (b.x_max_m - b.x_min_m < MIN_SIZE_M || b.second_max_m - b.second_min_m < MIN_SIZE_M)) {
-      this.boxes.splice(d.i, 1); // a click, not a drag
-      this.selected = -1;
+      // A click, not a drag: select the smallest box of this view under it (or none).
+      this.boxes.splice(d.i, 1);
+      this.selected = this.boxAt(d.startA, d.startB);
       this.render();
       return;
     }

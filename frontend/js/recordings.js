@@ -104,10 +104,15 @@ export class Recordings {
       this.el.elapsed.textContent = this.active ? "● recording" : "not recording";
       this.el.size.textContent = "";
     }
+    // Rows are rebuilt only when their content changed: a link under the pointer stays put.
     const tb = this.el.list;
-    tb.innerHTML = "";
+    const old = new Map([...tb.children].map((tr) => [tr.dataset.sig, tr]));
+    const rows = [];
     for (const r of this.items) {
+      const sig = JSON.stringify(r);
+      if (old.has(sig)) { rows.push(old.get(sig)); continue; }
       const tr = document.createElement("tr");
+      tr.dataset.sig = sig;
       tr.dataset.id = r.id;
       tr.setAttribute("data-testid", `recording-${r.id}`);
       const start = field(r, "start_utc", "started_utc", "start");
@@ -140,7 +145,9 @@ export class Recordings {
         td.appendChild(a);
       }
       tr.appendChild(td);
-      tb.appendChild(tr);
+      rows.push(tr);
     }
+    rows.forEach((tr, i) => { if (tb.children[i] !== tr) tb.insertBefore(tr, tb.children[i] || null); });
+    while (tb.children.length > rows.length) tb.lastChild.remove();
   }
 }
