@@ -24,11 +24,13 @@ export class EventLog {
 
   /** One backend event: {t | id, utc, kind, actor, message, data}. */
   add(ev) {
-    const key = ev.id !== undefined ? `id:${ev.id}` : `${ev.utc}|${ev.kind}|${ev.message}`;
+    // Only stored events (with an id) are shown: the real-time process's own event frames
+    // reach the stream raw too, and come back stored, with an id, a moment later.
+    if (typeof ev.id !== "number") return;
+    const key = `id:${ev.id}`;
     if (this.seen.has(key)) return;
     this.seen.add(key);
-    const cursor = ev.id !== undefined ? ev.id : ev.t;
-    if (cursor !== undefined && (this.since === null || cursor > this.since)) this.since = cursor;
+    if (this.since === null || ev.id > this.since) this.since = ev.id;
     this.render(ev.utc || new Date().toISOString(), ev.kind || "event", ev.message || "", ev.actor, ev.level);
   }
 

@@ -92,14 +92,14 @@ function renderStatus() {
     d.title = `${name}: rate ${rate}, latency p50 ${lat || "—"}, p99 ${typeof st.latency_p99_ms === "number" ? st.latency_p99_ms.toFixed(1) + " ms" : "—"}${st.down ? ", DOWN" : ""}`;
     const n = document.createElement("span"); n.className = "sname"; n.textContent = name;
     const v = document.createElement("span"); v.className = "value";
-    v.textContent = st.down ? `DOWN` : `${rate} ${lat}`;
+    v.textContent = st.down ? `DOWN ${rate === "—" ? "" : rate}` : `${rate} ${lat}`;
     d.append(n, v);
     sensors.appendChild(d);
   }
 
   const pts = document.getElementById("points");
   const p = s.points || {};
-  pts.innerHTML = Object.entries(p)
+  pts.innerHTML = Object.entries(p).sort(([a], [b]) => a.localeCompare(b))
     .map(([k, v]) => `<span data-testid="points-${k}" data-kept="${v.kept}" data-dropped="${v.dropped}">${k}: ${v.kept} kept, ${v.dropped} dropped</span>`)
     .join("<br>");
 

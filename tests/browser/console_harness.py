@@ -160,10 +160,13 @@ class PageProbe:
         assert self.errors == [], f"console errors: {self.errors}"
 
 
-def open_page(browser, url: str, *, viewport=(1280, 800), ignore_errors: tuple[str, ...] = ()):
+def open_page(browser, url: str, *, viewport=(1280, 800), ignore_errors: tuple[str, ...] = (),
+              palette: str | None = None):
     """A fresh context and page on ``url`` with the offline guard and the error probe."""
     context = browser.new_context(viewport={"width": viewport[0], "height": viewport[1]},
                                   accept_downloads=True)
+    if palette is not None:
+        context.add_init_script(f"localStorage.setItem('lru.palette', '{palette}')")
     probe = PageProbe()
 
     def guard(route):

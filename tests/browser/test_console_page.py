@@ -107,12 +107,11 @@ def test_readouts_change_and_strip_charts_draw(page_of):
 
 
 def test_viser_iframe_renders_webgl(page_of):
-    page, probe = page_of(scene=True)
+    page, probe = page_of(scene=True, palette="day")  # the night palette dims the view
     wait_live(page)
     frame = page.frame_locator("[data-testid=scene-frame]")
     frame.locator("canvas").first.wait_for(timeout=90000)
     # viser's client is up, and the scene's points arrive at the scene rate
-    page.get_by_test_id("palette").select_option("day")  # the night palette dims the view
     shot = wait_until(
         lambda: (p := pixels(page.get_by_test_id("scene-frame").screenshot(timeout=120000)))
         .std() > 2.0 and p, 30.0, 0.5)
@@ -201,6 +200,8 @@ def test_blanking_box_drawn_in_the_editor_drops_points(page_of, console):
     page.mouse.up()
     n_before = len(before_boxes[scanner])
     assert page.get_by_test_id(f"box-{n_before}-kind").input_value() == "exclude"
+    box_events = "document.querySelectorAll('[data-testid=event-log] li[data-kind=boxes]').length"
+    n_events = page.evaluate(box_events)
     page.get_by_test_id("box-apply").click()
     page.wait_for_function(
         "() => /applied/.test(document.querySelector('[data-testid=box-message]').innerText)",
@@ -208,10 +209,8 @@ def test_blanking_box_drawn_in_the_editor_drops_points(page_of, console):
     assert wait_until(lambda: console_dropped(page, scanner) > dropped0 + 5, 8.0), (
         f"dropped points stayed at {console_dropped(page, scanner)} (before {dropped0})")
     page.get_by_test_id("tab-events").click()
-    page.wait_for_function(
-        "() => [...document.querySelectorAll('[data-testid=event-log] li')]"
-        ".some(li => li.dataset.kind === 'boxes' && /exclude/.test(li.innerText))",
-        timeout=20000)
+    page.wait_for_function(f"() => {box_events} > {n_events}", timeout=20000)
+    assert scanner in page.locator("[data-testid=event-log] li[data-kind=boxes]").first.inner_text()
     # the status bar shows the counts too
     shown = page.get_by_test_id(f"points-{scanner}").get_attribute("data-dropped")
     assert int(shown) > dropped0
