@@ -27,6 +27,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def capture(browser, url: str, token: str, out: Path, *, palette: str, tab: str,
             settle_s: float, size: tuple[int, int]) -> None:
     page = browser.new_page(viewport={"width": size[0], "height": size[1]})
+    page.set_default_timeout(180000)  # WebGL on SwiftShader: slow on a loaded machine
     page.goto(url + "/")
     page.evaluate(f"localStorage.setItem('lru.palette', '{palette}')")
     page.reload()

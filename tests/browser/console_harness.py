@@ -165,6 +165,8 @@ def open_page(browser, url: str, *, viewport=(1280, 800), ignore_errors: tuple[s
     """A fresh context and page on ``url`` with the offline guard and the error probe."""
     context = browser.new_context(viewport={"width": viewport[0], "height": viewport[1]},
                                   accept_downloads=True)
+    # Deadlines, not timings: on a loaded 2-core machine SwiftShader makes the page slow.
+    context.set_default_timeout(90000)
     if palette is not None:
         context.add_init_script(f"localStorage.setItem('lru.palette', '{palette}')")
     probe = PageProbe()
