@@ -112,9 +112,10 @@ def test_viser_iframe_renders_webgl(page_of):
     frame = page.frame_locator("[data-testid=scene-frame]")
     frame.locator("canvas").first.wait_for(timeout=90000)
     # viser's client is up, and the scene's points arrive at the scene rate
+    box = page.get_by_test_id("scene-frame").bounding_box()
     shot = wait_until(
-        lambda: (p := pixels(page.get_by_test_id("scene-frame").screenshot(timeout=120000)))
-        .std() > 2.0 and p, 30.0, 0.5)
+        lambda: (p := pixels(page.screenshot(clip=box, timeout=120000))).std() > 2.0 and p,
+        30.0, 0.5)
     assert shot is not False and shot is not None, "the 3-D view stayed blank"
     probe.check()
 
@@ -169,7 +170,7 @@ def _landmark_region(page, scanner: str):
 
 
 def test_blanking_box_drawn_in_the_editor_drops_points(page_of, console):
-    page, probe = page_of()
+    page, probe = page_of(ignore_errors=("422",))  # the refused value below is a 422
     wait_live(page)
     login(page, console.token)
     before_boxes = api(page, "GET", "/boxes")["body"]["scanners"]

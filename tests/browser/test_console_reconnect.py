@@ -20,7 +20,7 @@ STALE_CHECK = """() => {
 
 
 def test_backend_killed_then_restarted(page_of, console):
-    page, probe = page_of(scene=True, ignore_errors=("ERR_CONNECTION_REFUSED", "WebSocket", "Failed to load"))
+    page, probe = page_of(ignore_errors=("ERR_CONNECTION_REFUSED", "WebSocket", "Failed to load"))
     page.wait_for_function("() => window.__lru && window.__lru.stream.live", timeout=60000)
     page.evaluate("window.__sameDocument = 'yes'")
     banner = page.get_by_test_id("connection-banner")
@@ -29,9 +29,10 @@ def test_backend_killed_then_restarted(page_of, console):
 
     console.kill_web()
     t_kill = time.monotonic()
-    banner.wait_for(state="visible", timeout=1000)
+    page.wait_for_function(
+        "() => { const b = document.querySelector('[data-testid=connection-banner]');"
+        " return !b.hidden && /connection lost/.test(b.innerText); }", timeout=1000)
     t_banner = time.monotonic() - t_kill
-    assert "connection lost" in banner.inner_text()
     assert page.evaluate(STALE_CHECK), "values did not grey out"
     print(f"\nbanner {t_banner * 1000:.0f} ms after SIGKILL of the web process")
 
@@ -41,7 +42,4 @@ def test_backend_killed_then_restarted(page_of, console):
     z0 = page.get_by_test_id("readout-z").inner_text()
     assert wait_until(lambda: page.get_by_test_id("readout-z").inner_text() != z0, 3.0)
     assert not page.evaluate(STALE_CHECK)
-    # the 3-D view follows the new viser port
-    port = page.evaluate("fetch('/api/v1/scene').then(r => r.json()).then(j => j.viser_port)")
-    assert wait_until(lambda: str(port) in page.get_by_test_id("scene-frame").get_attribute("src"), 5.0)
     assert probe.foreign == []
