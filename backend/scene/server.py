@@ -181,10 +181,10 @@ class ConsoleScene:
         self.server.gui.configure_theme(
             dark_mode=True, show_share_button=False, show_logo=False, control_width="medium"
         )
-        self.server.gui.main_panel.minimize()  # the panel iframe is small: scene first
         self.server.scene.set_up_direction("+z")
         self._build_static()
         self._build_gui()
+        self.server.gui.main_panel.minimize()  # the panel's iframe is small: the scene first
         self.server.on_client_connect(self._on_client_connect)
         self.server.on_client_disconnect(lambda c: self._actors.pop(c.client_id, None))
         self.server.scene.on_click()(self._on_click)

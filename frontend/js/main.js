@@ -100,7 +100,7 @@ function renderStatus() {
   const pts = document.getElementById("points");
   const p = s.points || {};
   pts.innerHTML = Object.entries(p).sort(([a], [b]) => a.localeCompare(b))
-    .map(([k, v]) => `<span data-testid="points-${k}" data-kept="${v.kept}" data-dropped="${v.dropped}">${k}: ${v.kept} kept, ${v.dropped} dropped</span>`)
+    .map(([k, v]) => `<span data-testid="points-${k}" data-kept="${v.kept}" data-dropped="${v.dropped}">${k}: ${v.kept} kept · ${v.dropped} dropped</span>`)
     .join("<br>");
 
   const gate = document.getElementById("gate-state");

@@ -1,7 +1,8 @@
 // Motion statistics: significant height (4σ over 10 min; for heave this is the significant
-// heave Hs of a stationary sea), maximum amplitude over 1, 10 and 30 min (largest deviation
-// from that window's mean), and the dominant period (peak of a Hann-windowed periodogram
-// over the last 5 min, periods 2..40 s).
+// heave Hs of a stationary sea), maximum amplitude over 1, 10 and 30 min (largest |value| in
+// the window, from the reference like the readouts, so longer windows never show less), and
+// the dominant period (peak of a Hann-windowed periodogram over the last 5 min, periods
+// 2..40 s; none when the peak is a trend at the longest period or does not stand out).
 //
 // The 100 Hz stream is averaged into 10 Hz bins for a 30 min history (18,000 values per axis).
 
@@ -70,9 +71,9 @@ export class MotionStats {
       res[a.key] = {
         spanS,
         fourSigma: w10.length >= 300 ? 4 * std(w10) : null,
-        max1: spanS >= 10 ? maxDeviation(this.last(a.key, 600)) : null,
-        max10: spanS >= 10 ? maxDeviation(w10) : null,
-        max30: spanS >= 10 ? maxDeviation(this.last(a.key, HISTORY)) : null,
+        max1: spanS >= 10 ? maxAbs(this.last(a.key, 600)) : null,
+        max10: spanS >= 10 ? maxAbs(w10) : null,
+        max30: spanS >= 10 ? maxAbs(this.last(a.key, HISTORY)) : null,
         period: spanS >= 60 ? dominantPeriod(this.last(a.key, 3000), BIN_S) : null,
       };
     }
@@ -91,14 +92,11 @@ export function std(xs) {
   return Math.sqrt(s / (n - 1));
 }
 
-export function maxDeviation(xs) {
+export function maxAbs(xs) {
   const n = xs.length;
   if (n === 0) return null;
-  let m = 0;
-  for (let i = 0; i < n; i++) m += xs[i];
-  m /= n;
   let best = 0;
-  for (let i = 0; i < n; i++) best = Math.max(best, Math.abs(xs[i] - m));
+  for (let i = 0; i < n; i++) best = Math.max(best, Math.abs(xs[i]));
   return best;
 }
 
@@ -135,5 +133,6 @@ export function dominantPeriod(xs, dt) {
   }
   // A peak that does not stand out (noise only) has no dominant period.
   if (bestF === null || bestP < 4 * (total / bins) || bestP === 0) return null;
+  if (bestF <= fMin + 1e-12) return null; // a trend, not a period
   return 1 / bestF;
 }
