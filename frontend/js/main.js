@@ -100,7 +100,7 @@ function renderStatus() {
   const pts = document.getElementById("points");
   const p = s.points || {};
   pts.innerHTML = Object.entries(p).sort(([a], [b]) => a.localeCompare(b))
-    .map(([k, v]) => `<span data-testid="points-${k}" data-kept="${v.kept}" data-dropped="${v.dropped}">${k}: ${v.kept} kept · ${v.dropped} dropped</span>`)
+    .map(([k, v]) => `<span data-testid="points-${k}" data-kept="${v.kept}" data-dropped="${v.dropped}">${k} ${v.kept} / ${v.dropped}</span>`)
     .join("<br>");
 
   const gate = document.getElementById("gate-state");
@@ -207,7 +207,8 @@ const stream = new Stream({
   onSocket(open, code) {
     if (!open && code === 1008) auth.refresh(); // refused upgrade: an expired login?
     linkEl.dataset.state = open ? "open" : "closed";
-    linkEl.querySelector(".link-text").textContent = open ? "backend connected" : "backend not connected";
+    linkEl.querySelector(".link-text").textContent = open ? "backend" : "no backend";
+    linkEl.title = open ? "connected to the console backend" : "not connected to the console backend (reconnecting)";
     if (open && !wasOpen) {
       log.local("connection", "connected to the console backend");
       // After a backend restart: viser may have moved, the login may have expired.
