@@ -543,7 +543,7 @@ class ConsoleScene:
         server = self.server
         assert server is not None
         gui = server.gui
-        with gui.add_folder("Display"):
+        with gui.add_folder("Display", expand_by_default=False):
             self._gui_show_dropped = gui.add_checkbox(
                 "show dropped points", initial_value=False,
                 hint="Points outside the bounding boxes: hidden, or shown grey.")
