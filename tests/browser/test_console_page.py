@@ -113,10 +113,17 @@ def test_viser_iframe_renders_webgl(page_of):
     frame.locator("canvas").first.wait_for(timeout=90000)
     # viser's client is up, and the scene's points arrive at the scene rate
     box = page.get_by_test_id("scene-frame").bounding_box()
-    shot = wait_until(
-        lambda: (p := pixels(page.screenshot(clip=box, timeout=120000))).std() > 2.0 and p,
-        30.0, 0.5)
-    assert shot is not False and shot is not None, "the 3-D view stayed blank"
+    spread: list[float] = []
+
+    def rendered() -> bool:
+        img = pixels(page.screenshot(clip=box, timeout=120000))
+        h, w = img.shape[:2]
+        # Lower left of the view: WebGL only (viser's HTML notice sits top left, its panel
+        # bottom right), where the grid and the stern outline are drawn.
+        spread.append(float(img[int(0.45 * h):, : int(0.4 * w)].std()))
+        return spread[-1] > 2.0
+
+    assert wait_until(rendered, 30.0, 0.5), f"the 3-D view stayed blank (pixel std {spread})"
     probe.check()
 
 
