@@ -128,12 +128,17 @@ export class StripCharts {
     this.lastT = null;
   }
 
-  /** Called from requestAnimationFrame: redraw only when new samples arrived. */
+  /** Called from requestAnimationFrame: redraw only when new samples arrived. Each chart
+   * gets a min/max envelope of at most two points per pixel column (6,000 samples over 60 s
+   * would be ~15 per column): the same picture, a fraction of the drawing work. */
   draw() {
     if (!this.dirty) return false;
     this.dirty = false;
     const xs = this.t.view();
-    this.plots.forEach((p, i) => p.setData([xs, this.series[this.boxes[i].axis.key].view()], true));
+    this.plots.forEach((p, i) => {
+      const ys = this.series[this.boxes[i].axis.key].view();
+      p.setData(envelope(xs, ys, Math.max(50, Math.floor(p.bbox.width / devicePixelRatio))), true);
+    });
     return true;
   }
 }
@@ -143,4 +148,30 @@ function yRange(min, max, minSpan) {
   const mid = (min + max) / 2;
   const half = Math.max((max - min) * 0.55, minSpan / 2);
   return [mid - half, mid + half];
+}
+
+/** [x, y] with at most 2·columns points: per column of the 60 s window its first-in-time
+ * minimum and maximum, in time order. Short series are returned as they are. */
+export function envelope(xs, ys, columns) {
+  const n = xs.length;
+  if (n <= 2 * columns) return [xs, ys];
+  const hi = xs[n - 1], lo = hi - WINDOW_S, w = (hi - lo) / columns;
+  const ox = new Float64Array(2 * columns), oy = new Float64Array(2 * columns);
+  let k = 0, i = 0;
+  while (i < n && xs[i] < lo) i++;
+  for (let c = 0; c < columns && i < n; c++) {
+    const end = lo + (c + 1) * w;
+    let iMin = -1, iMax = -1;
+    for (; i < n && (xs[i] < end || c === columns - 1); i++) {
+      const v = ys[i];
+      if (!Number.isFinite(v)) continue;
+      if (iMin < 0 || v < ys[iMin]) iMin = i;
+      if (iMax < 0 || v > ys[iMax]) iMax = i;
+    }
+    if (iMin < 0) continue;
+    const a = Math.min(iMin, iMax), b = Math.max(iMin, iMax);
+    ox[k] = xs[a]; oy[k++] = ys[a];
+    if (b !== a) { ox[k] = xs[b]; oy[k++] = ys[b]; }
+  }
+  return [ox.subarray(0, k), oy.subarray(0, k)];
 }
