@@ -7,7 +7,8 @@ rejects unknown keys and bad values with a message naming the key, and returns a
 * :mod:`.pipeline` — preprocess, landmarks (RANSAC), association, ICP, fusion, output;
 * :mod:`.sim` — simulator defaults (sensor error models);
 * :mod:`.drivers` — SICK, BNO055, IMU-over-UDP, motion telegrams, live runner;
-* :mod:`.console` — the operator console (web service, auth, output gate, scene).
+* :mod:`.console` — the operator console (web service, auth, output gate, scene);
+* :mod:`.assist` — landing and park assist (gangway model, warning horizon, sea state).
 
 Angles in config files are degrees (the edge); code converts them once when reading a field.
 """
@@ -22,6 +23,7 @@ import tomli_w
 from pydantic import ValidationError
 
 from ._base import ConfigError, StrictModel
+from .assist import AssistConfig
 from .console import ConsoleConfig
 from .drivers import DriversConfig
 from .pipeline import PipelineConfig
@@ -35,6 +37,7 @@ class LruConfig(StrictModel):
     sim: SimConfig = SimConfig()
     drivers: DriversConfig = DriversConfig()
     console: ConsoleConfig = ConsoleConfig()
+    assist: AssistConfig = AssistConfig()
 
 
 def _format_validation_error(err: ValidationError, source: str) -> str:
@@ -85,6 +88,7 @@ __all__ = [
     "SimConfig",
     "DriversConfig",
     "ConsoleConfig",
+    "AssistConfig",
     "load_config",
     "config_from_dict",
     "config_from_toml",

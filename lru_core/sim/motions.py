@@ -216,14 +216,19 @@ def jonswap_motion(
     f_min_hz: float = 0.05,
     f_max_hz: float = 0.8,
     scale: dict[str, float] | None = None,
+    heave_response: str = "vessel",
 ) -> HarmonicMotion:
     """6-DoF response of a 50 m crew vessel to a JONSWAP beam sea (random phases, seeded).
 
     The wave train is ``components`` sinusoids with jittered frequencies in
     [f_min, f_max] (energy mostly 0.1–0.6 Hz, section 2.2). Each DoF filters the waves
     through its response shape; its standard deviation is set to the typical value for
-    Hs = 2 m times ``Hs/2`` times ``scale[dof]`` (default 1).
+    Hs = 2 m times ``Hs/2`` times ``scale[dof]`` (default 1). With ``heave_response =
+    "surface"`` heave is the surface elevation itself (a hull riding long waves, RAO 1):
+    4σ of heave is then Hs and its spectral peak the sea's Tp.
     """
+    if heave_response not in ("vessel", "surface"):
+        raise ScenarioError(f"heave_response must be 'vessel' or 'surface', got {heave_response!r}")
     edges = np.linspace(f_min_hz, f_max_hz, components + 1)
     df = np.diff(edges)
     freq = edges[:-1] + df * rng.uniform(0.0, 1.0, components)
@@ -244,6 +249,8 @@ def jonswap_motion(
         resp *= target / sigma_now if sigma_now > 0 else 0.0
         # A per-DoF random phase offset stands in for the hull's lever arms between DoFs.
         resp *= np.exp(1j * rng.uniform(0.0, 2.0 * np.pi))
+        if dof == "heave" and heave_response == "surface":
+            resp = wave_amp * (scale or {}).get(dof, 1.0) + 0j
         sin_gain[:, d] = resp.real
         cos_gain[:, d] = resp.imag
     return HarmonicMotion(freq, wave_phase, sin_gain, cos_gain)
@@ -269,6 +276,82 @@ def drift_motion(
     return HarmonicMotion(
         freq.reshape(-1), phase.reshape(-1), sin_gain, np.zeros_like(sin_gain)
     )
+
+
+def _smoothstep(tau: NDArray[np.float64]) -> tuple[NDArray, NDArray, NDArray]:
+    """s(τ) = 3τ² − 2τ³ on [0, 1] (clipped outside), with ds/dτ and d²s/dτ²."""
+    inside = (tau > 0.0) & (tau < 1.0)
+    tc = np.clip(tau, 0.0, 1.0)
+    return (
+        3.0 * tc**2 - 2.0 * tc**3,
+        np.where(inside, 6.0 * tc * (1.0 - tc), 0.0),
+        np.where(inside, 6.0 - 12.0 * tc, 0.0),
+    )
+
+
+@dataclass(frozen=True)
+class SteadyDrift:
+    """A steady drift: constant velocity (W, m/s) and yaw rate (rad/s) from ``start_s``, the
+    speed rising smoothly (smoothstep) over ``ramp_s`` so acceleration has no step."""
+
+    velocity: NDArray[np.float64]
+    yaw_rate: float
+    start_s: float
+    ramp_s: float
+
+    def state(self, t: ArrayLike) -> MotionState:
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        tau = (t - self.start_s) / self.ramp_s
+        speed, dspeed, _ = _smoothstep(tau)
+        tc = np.clip(tau, 0.0, 1.0)
+        # ∫ s dt: ramp·(τ³ − τ⁴/2) while ramping, then ramp/2 + the time since.
+        distance = np.where(
+            tau < 1.0,
+            self.ramp_s * (tc**3 - 0.5 * tc**4),
+            0.5 * self.ramp_s + (t - self.start_s - self.ramp_s),
+        )
+        accel = dspeed / self.ramp_s
+        v = np.asarray(self.velocity, dtype=float)
+        yaw = np.array([0.0, 0.0, self.yaw_rate])
+        return MotionState(
+            np.outer(distance, v),
+            np.outer(speed, v),
+            np.outer(accel, v),
+            np.outer(distance, yaw),
+            np.outer(speed, yaw),
+            np.outer(accel, yaw),
+        )
+
+
+@dataclass(frozen=True)
+class GrowingMotion:
+    """``g(t)·m(t)``: a motion (a sea) whose amplitude goes from ``gain_start`` to
+    ``gain_end`` between ``start_s`` and ``end_s`` (smoothstep, so g' is continuous)."""
+
+    motion: Motion
+    start_s: float
+    end_s: float
+    gain_start: float
+    gain_end: float
+
+    def state(self, t: ArrayLike) -> MotionState:
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        span = self.end_s - self.start_s
+        s, ds, dds = _smoothstep((t - self.start_s) / span)
+        dg = self.gain_end - self.gain_start
+        g = (self.gain_start + dg * s)[:, None]
+        g1 = (dg * ds / span)[:, None]
+        g2 = (dg * dds / span**2)[:, None]
+        m = self.motion.state(t)
+        # (g·q)' = g'q + g q',  (g·q)'' = g''q + 2g'q' + g q''.
+        return MotionState(
+            g * m.position,
+            g1 * m.position + g * m.velocity,
+            g2 * m.position + 2.0 * g1 * m.velocity + g * m.acceleration,
+            g * m.rpy,
+            g1 * m.rpy + g * m.rpy_rate,
+            g2 * m.rpy + 2.0 * g1 * m.rpy_rate + g * m.rpy_acceleration,
+        )
 
 
 # --- measured motion (Seapath logs) ---------------------------------------------------------

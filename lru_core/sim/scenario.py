@@ -91,6 +91,38 @@ class SledMotionSpec(StrictModel):
         return key
 
 
+class SteadyDriftSpec(StrictModel):
+    """A steady drift on top of the sea (e.g. a vessel drifting off its station)."""
+
+    velocity_m_s: tuple[float, float] = Field(
+        (0.0, 0.0), description="Surge and sway velocity in the world frame (≈ L), m/s."
+    )
+    yaw_rate_deg_s: float = Field(0.0, ge=-5.0, le=5.0, description="Yaw rate, °/s.")
+    start_s: float = Field(0.0, ge=0.0, description="Drift starts this long after the start, s.")
+    ramp_s: float = Field(5.0, gt=0.0, le=600.0, description="Time to reach full speed, s.")
+
+    @field_validator("velocity_m_s")
+    @classmethod
+    def _bounded(cls, v: tuple[float, float]) -> tuple[float, float]:
+        if not all(math.isfinite(c) and abs(c) <= 2.0 for c in v):
+            raise ValueError("velocity_m_s components must be finite and within ±2 m/s")
+        return v
+
+
+class SeaGrowthSpec(StrictModel):
+    """The sea's Hs goes from the motion's hs_m to hs_end_m between start_s and end_s."""
+
+    hs_end_m: float = Field(gt=0.0, le=6.0, description="Significant wave height at the end, m.")
+    start_s: float = Field(0.0, ge=0.0, description="Growth starts, s after the start.")
+    end_s: float = Field(gt=0.0, description="Growth ends, s after the start.")
+
+    @model_validator(mode="after")
+    def _order(self) -> "SeaGrowthSpec":
+        if self.end_s <= self.start_s:
+            raise ValueError("end_s must exceed start_s")
+        return self
+
+
 class JonswapMotionSpec(StrictModel):
     type: Literal["jonswap"]
     hs_m: float = Field(2.0, gt=0.0, le=4.0, description="Significant wave height, m.")
@@ -104,6 +136,13 @@ class JonswapMotionSpec(StrictModel):
     drift_speed_m_s: float = Field(0.02, ge=0.0, le=0.5, description="RMS drift speed, m/s.")
     drift_yaw_rate_deg_s: float = Field(0.02, ge=0.0, le=1.0, description="RMS yaw drift, °/s.")
     seed: int | None = Field(None, ge=0, description="Fixes the sea; None = the run's seed.")
+    heave_response: Literal["vessel", "surface"] = Field(
+        "vessel",
+        description="'surface': heave is the wave elevation (4σ = Hs, peak = Tp) instead of "
+        "the 50 m vessel's response.",
+    )
+    steady: SteadyDriftSpec | None = Field(None, description="A steady drift on top.")
+    growth: SeaGrowthSpec | None = Field(None, description="The sea grows (or calms) over time.")
 
 
 class MeasuredMotionSpec(StrictModel):
@@ -261,12 +300,39 @@ class Scenario:
         elif isinstance(spec, JonswapMotionSpec):
             sea_rng = np.random.default_rng(spec.seed) if spec.seed is not None else rng
             base = mo.jonswap_motion(
-                sea_rng, spec.hs_m, spec.tz_s, spec.gamma, spec.components, scale=dict(spec.scale)
+                sea_rng,
+                spec.hs_m,
+                spec.tz_s,
+                spec.gamma,
+                spec.components,
+                scale=dict(spec.scale),
+                heave_response=spec.heave_response,
             )
-            if spec.drift:
-                base = base + mo.drift_motion(
-                    sea_rng, spec.drift_speed_m_s, spec.drift_yaw_rate_deg_s
-                )
+            drift = (
+                mo.drift_motion(sea_rng, spec.drift_speed_m_s, spec.drift_yaw_rate_deg_s)
+                if spec.drift
+                else None
+            )
+            if spec.growth is None and spec.steady is None:
+                base = base + drift if drift is not None else base
+            else:
+                parts: list[mo.Motion] = [base]
+                if spec.growth is not None:
+                    g = spec.growth
+                    parts = [mo.GrowingMotion(base, g.start_s, g.end_s, 1.0, g.hs_end_m / spec.hs_m)]
+                if drift is not None:
+                    parts.append(drift)
+                if spec.steady is not None:
+                    d = spec.steady
+                    parts.append(
+                        mo.SteadyDrift(
+                            np.array([*d.velocity_m_s, 0.0]),
+                            math.radians(d.yaw_rate_deg_s),
+                            d.start_s,
+                            d.ramp_s,
+                        )
+                    )
+                base = mo.SumMotion(tuple(parts))
         else:
             base = mo.measured_motion(
                 self._data_file(spec.file),
