@@ -159,6 +159,10 @@ class AssistConfig(StrictModel):
     sea_sample_rate_hz: float = Field(
         4.0, ge=1.0, le=20.0, description="Rate heave is sampled at for the sea state, Hz."
     )
+    summary_period_s: float = Field(
+        1.0, ge=0.05, le=60.0,
+        description="Park advice and sea state are recomputed this often, s (they move slowly).",
+    )
     gangway_report_timeout_s: float = Field(
         2.0, gt=0.0, le=60.0,
         description="A reported gangway state older than this is shown as stale, s.",

@@ -10,7 +10,9 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2] / "lru_core"
 WEB = ("backend", "fastapi", "viser", "uvicorn", "starlette", "websockets")
 IO_MODULES = ("socket", "sqlite3", "smbus2", "asyncio", "dpkt")
-ALGORITHM_MODULES = ("preprocess", "projection", "landmarks", "association", "icp", "fusion")
+ALGORITHM_MODULES = (
+    "preprocess", "projection", "landmarks", "association", "icp", "fusion", "assist"
+)
 
 
 def _imports(path: Path) -> set[str]:

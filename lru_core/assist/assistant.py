@@ -1,0 +1,450 @@
+"""The landing assist, per output: solution, margins, prediction, states, park advice, sea.
+
+One short orchestrator over the stage modules::
+
+    pose ──► gangway.solve ──► states (margins, rules) ──► verdict
+      │            ▲                    ▲
+      └► PoseHistory ──► prediction ────┘       park (1 Hz) · sea_state (1 Hz)
+
+:meth:`LandingAssist.update` takes one output (an :class:`AssistInput`, e.g. from the
+``lru.state`` dict via :func:`input_from_state`) and returns a :class:`LandingSolution`
+whose :meth:`~LandingSolution.to_json` is what the API and the panel show (degrees at that
+edge). No I/O here; the console feeds it from its output listener.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..config.assist import AssistConfig
+from .gangway import (
+    JOINT_UNITS,
+    JOINTS,
+    GangwayModel,
+    forward_kinematics,
+    inverse_kinematics_batch,
+    pivot_in_l,
+    solve,
+)
+from .park import ParkAdvice, park_assist
+from .prediction import PoseHistory, predict_extremes
+from .sea_state import SeaState, SeaStateEstimator
+from .states import (
+    AMBER,
+    GREEN,
+    MARGINAL,
+    POSSIBLE,
+    JointAssessment,
+    StateTracker,
+    overall_verdict,
+    raw_joint_state,
+)
+
+GangwayMode = Literal["stowed", "manoeuvring", "landed"]
+GANGWAY_MODES = ("stowed", "manoeuvring", "landed")
+_TO_EDGE = np.array([1.0, 180.0 / math.pi, 180.0 / math.pi, 180.0 / math.pi])
+
+
+@dataclass(frozen=True)
+class AssistInput:
+    """One pose output as the assist needs it (SI, frames of :mod:`lru_core.frames`)."""
+
+    t: float
+    position: NDArray[np.float64]
+    rpy: NDArray[np.float64]
+    velocity: NDArray[np.float64]
+    body_rate: NDArray[np.float64]
+    covariance: NDArray[np.float64] | None
+    status: str
+    output_enabled: bool | None = None
+    """The output gate (None: not known, e.g. outside the console)."""
+
+
+def input_from_state(state: dict[str, Any]) -> AssistInput:
+    """An :class:`AssistInput` from an ``lru.state`` dict; ValueError if it is not one."""
+
+    def num(key: str) -> float:
+        v = state.get(key)
+        return math.nan if v is None else float(v)
+
+    try:
+        cov_raw = state.get("covariance")
+        cov = None
+        if cov_raw is not None:
+            cov = np.array([[math.nan if v is None else float(v) for v in r] for r in cov_raw])
+            if cov.shape != (6, 6):
+                cov = None
+        gate = state.get("output_enabled")
+        return AssistInput(
+            t=num("t"),
+            position=np.array([num("x"), num("y"), num("z")]),
+            rpy=np.deg2rad([num("roll_deg"), num("pitch_deg"), num("yaw_deg")]),
+            velocity=np.array([num("vx"), num("vy"), num("vz")]),
+            body_rate=np.deg2rad([num("wx_deg_s"), num("wy_deg_s"), num("wz_deg_s")]),
+            covariance=cov,
+            status=str(state.get("status", "LOST")),
+            output_enabled=None if gate is None else bool(gate),
+        )
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"not an lru.state output: {err}") from None
+
+
+@dataclass(frozen=True)
+class GangwayReport:
+    """The gangway's actual joints and mode, as reported by its control system."""
+
+    t: float
+    """Time of the report on the output clock, s."""
+    joints: NDArray[np.float64]
+    """(4,) telescope m, luff, slew, roll rad."""
+    mode: GangwayMode
+
+    def __post_init__(self) -> None:
+        if self.mode not in GANGWAY_MODES:
+            raise ValueError(f"gangway mode must be one of {GANGWAY_MODES}, got {self.mode!r}")
+        if np.shape(self.joints) != (4,) or not np.isfinite(self.joints).all():
+            raise ValueError("gangway joints must be four finite numbers")
+
+
+@dataclass(frozen=True)
+class ActualGangway:
+    mode: str
+    joints: NDArray[np.float64]
+    difference: NDArray[np.float64]
+    """Actual minus required, per joint."""
+    tip_l: NDArray[np.float64]
+    tip_distance_m: float
+    """Distance from the actual tip to the landing point, m."""
+    tip_along_boom_m: float
+    """The same along the boom (+ = the point is beyond the tip): the tip-force lever."""
+    age_s: float
+    stale: bool
+
+
+@dataclass(frozen=True)
+class LandingSolution:
+    t: float
+    status: str
+    landing_point: NDArray[np.float64] | None
+    joints: tuple[JointAssessment, ...]
+    verdict: str
+    state: str
+    reasons: tuple[str, ...]
+    instant_events: tuple[str, ...]
+    sudden: tuple[str, ...]
+    """Joints that turned red without amber first and without an instant event."""
+    prediction_span_s: float
+    distance_m: float | None
+    """Luff pivot to landing point (= the required telescope), m."""
+    horizontal_distance_m: float | None
+    park: ParkAdvice | None
+    sea: SeaState
+    actual: ActualGangway | None
+    output_enabled: bool | None
+
+    def to_json(self) -> dict[str, Any]:
+        """The API / panel shape: metres and degrees, nan as None."""
+
+        def num(v: float | None, scale: float = 1.0) -> float | None:
+            if v is None or not math.isfinite(v):
+                return None
+            return float(v) * scale
+
+        joints = []
+        for i, a in enumerate(self.joints):
+            s = _TO_EDGE[i]
+            joints.append(
+                {
+                    "name": a.name,
+                    "unit": JOINT_UNITS[i],
+                    "value": num(a.value, s),
+                    "rate": num(a.rate, s),
+                    "sigma": num(a.sigma, s),
+                    "lower": num(a.lower, s),
+                    "upper": num(a.upper, s),
+                    "amber_zone": num(a.amber_zone, s),
+                    "margin": num(a.margin, s),
+                    "predicted_low": num(a.predicted_low, s),
+                    "predicted_high": num(a.predicted_high, s),
+                    "state": a.state,
+                    "raw_state": a.raw_state,
+                    "reasons": list(a.reasons),
+                    "actual": (
+                        num(self.actual.joints[i], s) if self.actual is not None else None
+                    ),
+                }
+            )
+        park = None
+        if self.park is not None:
+            p = self.park
+            park = {
+                "target_x": num(p.target_position_l[0]),
+                "target_y": num(p.target_position_l[1]),
+                "target_yaw_deg": num(p.target_yaw, _TO_EDGE[1]),
+                "dx": num(p.offset_l[0]),
+                "dy": num(p.offset_l[1]),
+                "surge_m": num(p.surge_m),
+                "sway_m": num(p.sway_m),
+                "yaw_deg": num(p.yaw_rad, _TO_EDGE[1]),
+                "distance_now_m": num(p.distance_now_m),
+                "distance_parked_m": num(p.distance_parked_m),
+                "joints_parked": {
+                    j: num(p.joints_parked[i], _TO_EDGE[i]) for i, j in enumerate(JOINTS)
+                },
+            }
+        actual = None
+        if self.actual is not None:
+            a = self.actual
+            actual = {
+                "mode": a.mode,
+                "joints": {j: num(a.joints[i], _TO_EDGE[i]) for i, j in enumerate(JOINTS)},
+                "difference": {
+                    j: num(a.difference[i], _TO_EDGE[i]) for i, j in enumerate(JOINTS)
+                },
+                "tip_distance_m": num(a.tip_distance_m),
+                "tip_along_boom_m": num(a.tip_along_boom_m),
+                "age_s": num(a.age_s),
+                "stale": a.stale,
+            }
+        return {
+            "t": num(self.t),
+            "status": self.status,
+            "output_enabled": self.output_enabled,
+            "landing_point": (
+                None if self.landing_point is None else [float(v) for v in self.landing_point]
+            ),
+            "verdict": self.verdict,
+            "state": self.state,
+            "reasons": list(self.reasons),
+            "instant_events": list(self.instant_events),
+            "sudden": list(self.sudden),
+            "prediction_span_s": num(self.prediction_span_s),
+            "distance_m": num(self.distance_m),
+            "horizontal_distance_m": num(self.horizontal_distance_m),
+            "joints": joints,
+            "park": park,
+            "sea_state": self.sea.to_json(),
+            "gangway": actual,
+        }
+
+
+@dataclass
+class LandingAssist:
+    """Stateful assist: keeps the pose history, the shown states and the slow stages' cache."""
+
+    config: AssistConfig
+    model: GangwayModel = field(init=False)
+    landing_point: NDArray[np.float64] | None = field(init=False, default=None)
+
+    def __post_init__(self) -> None:
+        cfg = self.config
+        self.model = GangwayModel.from_config(cfg.gangway)
+        self._history = PoseHistory(cfg.envelope_window_s, cfg.history_rate_hz)
+        self._tracker = StateTracker(cfg.clear_hold_s)
+        self.sea = SeaStateEstimator(cfg.sea_window_s, cfg.sea_sample_rate_hz)
+        self._report: GangwayReport | None = None
+        self._prediction: tuple[NDArray, NDArray] | None = None
+        self._park: ParkAdvice | None = None
+        self._sea_state: SeaState = self.sea.estimate()
+        self._next_slow_t = -math.inf
+        self._fresh = True
+
+    # --- inputs -------------------------------------------------------------------------
+
+    def set_landing_point(self, point_l: ArrayLike | None) -> None:
+        """A new landing point (L, m), or None to clear it. The shown states start afresh."""
+        if point_l is None:
+            self.landing_point = None
+        else:
+            p = np.asarray(point_l, dtype=float).reshape(3)
+            if not np.isfinite(p).all():
+                raise ValueError("the landing point must be three finite numbers")
+            self.landing_point = p
+        self._tracker.reset()
+        self._prediction = None
+        self._park = None
+        self._next_slow_t = -math.inf
+        self._fresh = True
+
+    def report_gangway(self, report: GangwayReport) -> None:
+        self._report = report
+
+    # --- the step -----------------------------------------------------------------------
+
+    def update(self, inp: AssistInput, *, link: str | None = None) -> LandingSolution:
+        """Assess one output. ``link`` is the console's link to the real-time side."""
+        cfg = self.config
+        ok = inp.status == "OK" and np.isfinite(inp.position).all() and np.isfinite(inp.rpy).all()
+        if ok:
+            if self._history.add(inp.t, inp.position, inp.rpy):
+                self._prediction = None
+            self.sea.add(inp.t, float(inp.position[2]), float(inp.rpy[0]), float(inp.rpy[1]))
+        events = self._instant_events(inp, link)
+        point = self.landing_point
+        slow_due = inp.t >= self._next_slow_t
+        if slow_due:
+            self._sea_state = self.sea.estimate()
+        if point is None:
+            if slow_due:
+                self._next_slow_t = inp.t + cfg.summary_period_s
+            return self._solution(inp, events, (), (), None, None, no_point=True)
+
+        solution = solve(
+            self.model,
+            inp.position,
+            inp.rpy,
+            point,
+            velocity_l=inp.velocity,
+            body_rate=inp.body_rate,
+            covariance=inp.covariance,
+        )
+        low, high = self._predicted(inp.t)
+        widen = cfg.uncertainty_sigmas * np.nan_to_num(solution.sigma, nan=0.0)
+        low = np.minimum(low - widen, solution.joints)
+        high = np.maximum(high + widen, solution.joints)
+
+        instant = events[0] if events else None
+        treat_as_instant = instant is not None or self._fresh
+        assessments, sudden = [], []
+        for j, name in enumerate(JOINTS):
+            raw, reasons = raw_joint_state(
+                self.model, j, solution.joints[j], solution.rates[j], low[j], high[j], instant
+            )
+            shown, was_sudden = self._tracker.update(name, raw, inp.t, treat_as_instant)
+            if was_sudden:
+                sudden.append(name)
+                reasons = [*reasons, f"{name} turned red without warning (faster than the prediction)"]
+            value = solution.joints[j]
+            assessments.append(
+                JointAssessment(
+                    name=name,
+                    value=float(value),
+                    rate=float(solution.rates[j]),
+                    sigma=float(solution.sigma[j]),
+                    lower=float(self.model.lower[j]),
+                    upper=float(self.model.upper[j]),
+                    amber_zone=float(self.model.amber[j]),
+                    margin=float(min(value - self.model.lower[j], self.model.upper[j] - value)),
+                    predicted_low=float(low[j]),
+                    predicted_high=float(high[j]),
+                    raw_state=raw,
+                    state=shown,
+                    reasons=tuple(reasons),
+                )
+            )
+        if ok:
+            self._fresh = False
+        if slow_due and ok:
+            self._park = self._park_advice(point)
+        if slow_due:
+            self._next_slow_t = inp.t + cfg.summary_period_s
+        return self._solution(inp, events, tuple(assessments), tuple(sudden), solution, point)
+
+    # --- parts --------------------------------------------------------------------------
+
+    def _instant_events(self, inp: AssistInput, link: str | None) -> list[str]:
+        events = []
+        if link is not None and link != "ATTACHED":
+            events.append(f"console link {link}")
+        if inp.status != "OK":
+            events.append(f"pose status {inp.status}")
+        elif not (np.isfinite(inp.position).all() and np.isfinite(inp.rpy).all()):
+            events.append("pose not finite")
+        if inp.output_enabled is False:
+            events.append("output gate off")
+        return events
+
+    def _predicted(self, t_now: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Predicted (low, high) per joint from the pose window, recomputed per history tick."""
+        if self._prediction is None:
+            t, position, rpy = self._history.arrays()
+            if len(t) == 0:
+                return np.full(4, np.inf), np.full(4, -np.inf)
+            q = inverse_kinematics_batch(self.model, position, rpy, self.landing_point)
+            method = self.config.predictor
+            if method == "envelope_trend" and t[-1] - t[0] < 0.5 * self.config.envelope_window_s:
+                # A line through a fraction of one wave is the wave's own slope, not a drift.
+                method = "envelope"
+            self._prediction = predict_extremes(
+                t, q, float(t[-1]), self.config.warn_s + (t_now - float(t[-1])), method
+            )
+        return self._prediction
+
+    def _park_advice(self, point: NDArray[np.float64]) -> ParkAdvice | None:
+        t, position, rpy = self._history.arrays()
+        if len(t) < 2:
+            return None
+        mean_rpy = np.array(
+            [
+                rpy[:, 0].mean(),
+                rpy[:, 1].mean(),
+                math.atan2(np.sin(rpy[:, 2]).mean(), np.cos(rpy[:, 2]).mean()),
+            ]
+        )
+        return park_assist(self.model, position.mean(axis=0), mean_rpy, point)
+
+    def _actual(self, inp: AssistInput, required: NDArray[np.float64] | None) -> ActualGangway | None:
+        r = self._report
+        if r is None or self.landing_point is None or not np.isfinite(inp.position).all():
+            return None
+        tip = forward_kinematics(self.model, inp.position, inp.rpy, r.joints)
+        to_point = self.landing_point - tip
+        boom = tip - pivot_in_l(self.model, inp.position, inp.rpy)
+        boom /= max(float(np.linalg.norm(boom)), 1e-9)
+        age = inp.t - r.t
+        diff = r.joints - required if required is not None else np.full(4, np.nan)
+        return ActualGangway(
+            mode=r.mode,
+            joints=r.joints,
+            difference=diff,
+            tip_l=tip,
+            tip_distance_m=float(np.linalg.norm(to_point)),
+            tip_along_boom_m=float(to_point @ boom),
+            age_s=float(age),
+            stale=bool(age > self.config.gangway_report_timeout_s),
+        )
+
+    def _solution(self, inp, events, assessments, sudden, solution, point, no_point=False):
+        verdict = overall_verdict(list(assessments), events, no_point)
+        reasons = list(verdict.reasons)
+        verdict_text, state = verdict.verdict, verdict.state
+        span = self._history.span_s
+        if (
+            not no_point
+            and verdict_text == POSSIBLE
+            and span < 0.5 * self.config.envelope_window_s
+        ):
+            # No false calm: a few seconds of motion do not show the wave envelope yet.
+            verdict_text, state = MARGINAL, AMBER
+            reasons.append(
+                f"prediction warming up: {span:.0f} of {self.config.envelope_window_s:.0f} s "
+                "of motion seen"
+            )
+        distance = horizontal = None
+        if solution is not None and point is not None:
+            distance = float(solution.joints[0])
+            d = point - pivot_in_l(self.model, inp.position, inp.rpy)
+            horizontal = float(np.hypot(d[0], d[1]))
+        return LandingSolution(
+            t=inp.t,
+            status=inp.status,
+            landing_point=None if point is None else point.copy(),
+            joints=assessments,
+            verdict=verdict_text,
+            state=state,
+            reasons=tuple(reasons),
+            instant_events=tuple(events),
+            sudden=sudden,
+            prediction_span_s=span,
+            distance_m=distance,
+            horizontal_distance_m=horizontal,
+            park=self._park,
+            sea=self._sea_state,
+            actual=self._actual(inp, None if solution is None else solution.joints),
+            output_enabled=inp.output_enabled,
+        )
