@@ -6,7 +6,9 @@ Rules (issue 10), per joint:
   (status not OK, output gate off, console link lost: an *instant event*);
 * **amber**: the margin to a limit is inside the amber zone, or the predicted extreme over
   ``warn_s`` (widened by ``uncertainty_sigmas``·σ) leaves the limits, or the required rate is
-  above the joint's rate limit;
+  above the joint's rate limit. The predicted extreme entering the amber zone counts too: a
+  wave crest that touches the zone once per period would otherwise flash amber and green
+  with every wave;
 * **green**: otherwise.
 
 A state rises at once and falls back (red → amber → green) only after the lower state has
@@ -86,13 +88,24 @@ def raw_joint_state(
         reasons.append(
             f"{name} {_fmt(joint, margin)} from its limit (amber zone {_fmt(joint, model.amber[joint])})"
         )
+    zone = model.amber[joint]
     if predicted_high > hi:
         reasons.append(
             f"{name} predicted to reach {_fmt(joint, predicted_high)} (limit {_fmt(joint, hi)})"
         )
+    elif predicted_high > hi - zone and margin >= zone:
+        reasons.append(
+            f"{name} predicted to reach {_fmt(joint, predicted_high)} "
+            f"(amber zone from {_fmt(joint, hi - zone)})"
+        )
     if predicted_low < lo:
         reasons.append(
             f"{name} predicted to reach {_fmt(joint, predicted_low)} (limit {_fmt(joint, lo)})"
+        )
+    elif predicted_low < lo + zone and margin >= zone:
+        reasons.append(
+            f"{name} predicted to reach {_fmt(joint, predicted_low)} "
+            f"(amber zone from {_fmt(joint, lo + zone)})"
         )
     if np.isfinite(rate) and abs(rate) > model.rate_limit[joint]:
         unit = _RATE_UNIT[joint]

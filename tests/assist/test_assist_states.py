@@ -148,7 +148,8 @@ def test_drift_towards_a_limit_is_predicted_before_the_margin_runs_out():
     tele = sol.joints[0]
     assert tele.value < tele.upper - tele.amber_zone  # outside the amber zone still
     assert tele.predicted_high == pytest.approx(tele.value + 10.0 * tele.rate, abs=0.02)
-    assert tele.state == GREEN  # 10.6 m now, 11.2 m in 10 s: inside the 11.5 m limit
+    # 10.6 m now, 11.2 m in 10 s: inside the 11.5 m limit but into its 0.5 m amber zone.
+    assert tele.state == AMBER and "amber zone from 11.00 m" in tele.reasons[0]
 
 
 def test_reported_gangway_against_the_required_joints():
