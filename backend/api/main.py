@@ -8,8 +8,8 @@ from __future__ import annotations
 from fastapi import APIRouter
 
 from .routes import (
-    auth, boxes, events, health, output, pose, ready, recordings, replay, scene, scene_points,
-    status, stream,
+    auth, boxes, events, health, landing, output, pose, ready, recordings, replay, scene,
+    scene_points, status, stream,
 )
 
 API_PREFIX = "/api/v1"
@@ -17,7 +17,7 @@ API_PREFIX = "/api/v1"
 ROUTERS = [
     health.router, ready.router, status.router, pose.router, stream.router, boxes.router,
     output.router, recordings.router, replay.router, events.router, auth.router, scene.router,
-    scene_points.router,
+    scene_points.router, landing.router,
 ]
 
 api_router = APIRouter(prefix=API_PREFIX)

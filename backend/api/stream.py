@@ -15,8 +15,9 @@ Frames (``type``): ``lru.state`` (channel ``pose``, the JSON telegram's object p
 ``output_enabled`` and ``t_arrival_monotonic``), ``lru.status`` (``status``),
 ``lru.scans`` (``scans``: points in L as integer millimetres, ``points_l_mm``, with their
 class 0 dropped / 1 kept / 2 landmark inlier) and ``lru.detections`` (``detections``: line
-segments and arcs in L, m, and the landmark map), both at the scene rate, and
-``lru.event`` (``events``).
+segments and arcs in L, m, and the landmark map), both at the scene rate,
+``lru.event`` (``events``) and ``lru.landing`` (``landing``: the landing assist's solution,
+10 Hz, see :mod:`backend.api.routes.landing`).
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ import numpy as np
 
 log = logging.getLogger(__name__)
 
-CHANNELS = ("pose", "status", "scans", "detections", "events")
+CHANNELS = ("pose", "status", "scans", "detections", "events", "landing")
 DEFAULT_CHANNELS = ("pose",)
 _LATENCY_WINDOW = 20_000
 
@@ -145,7 +146,8 @@ class StreamClient:
             self._wake.clear()
             while self._slots:
                 # Status and events first: small, and a slow client should see them.
-                channel = next((c for c in ("status", "events", "pose", "detections", "scans")
+                channel = next((c for c in ("status", "events", "landing", "pose", "detections",
+                                            "scans")
                                 if c in self._slots))
                 frame = self._slots.pop(channel)
                 await self._send(frame.text())
@@ -238,6 +240,8 @@ class StreamHub:
             frames = payload
         elif kind == "event":
             frames = [Frame("events", {"type": "lru.event", **payload})]
+        elif kind == "landing":  # the landing assist's solution (backend.assist), 10 Hz
+            frames = [Frame("landing", {"type": "lru.landing", **payload})]
         else:
             return  # status frames come from _status_loop at their own rate
         for client in list(self.clients):

@@ -6,7 +6,8 @@ takes a dict in B (the gangway is mounted on the vessel)::
     {"base_b": [x, y, z],          # slew/luff pivot, m
      "slew_deg": .., "luff_deg": ..,  # slew + = ccw from B's +x; luff + = tip up
      "telescope_m": ..,            # pivot to tip, m
-     "ok": bool}                   # within the L-Type V4 envelope (drawn green, else amber)
+     "ok": bool,                   # within the L-Type V4 envelope (drawn green, else amber)
+     "state": "green"|"amber"|"red"}  # optional: the assist's state, drawn in its colour
 
 or None to hide it.
 """
@@ -21,6 +22,8 @@ import numpy as np
 
 OK_COLOUR = (60, 210, 90)
 WARN_COLOUR = (240, 170, 30)
+RED_COLOUR = (230, 50, 50)
+STATE_COLOURS = {"green": OK_COLOUR, "amber": WARN_COLOUR, "red": RED_COLOUR}
 
 
 def gangway_segments(solution: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray]:
@@ -55,7 +58,8 @@ class GangwayView:
             self._tip.visible = False
             return
         base, tip = gangway_segments(solution)
-        colour = OK_COLOUR if solution.get("ok", True) else WARN_COLOUR
+        colour = STATE_COLOURS.get(str(solution.get("state")),
+                                   OK_COLOUR if solution.get("ok", True) else WARN_COLOUR)
         self._boom.points = np.array([[base, tip]], dtype=np.float32)
         self._boom.colors = np.array([[colour, colour]], dtype=np.uint8)
         self._tip.position = tip

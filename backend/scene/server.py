@@ -470,17 +470,30 @@ class ConsoleScene:
         cb = self.callbacks.set_landing_point
         if cb is not None:
             try:
-                cb(point, actor)
+                result = cb(point, actor)
             except Exception as exc:
                 self._say(client, f"landing point refused: {exc}")
                 return
-        self.landing_point_l = point
-        self._landing.position = point
-        self._landing.visible = True
-        self._landing_label.position = (point[0], point[1], point[2] + 0.6)
-        self._landing_label.visible = True
+            # The landing assist may snap the point to a landmark: show where it really is.
+            if isinstance(result, Mapping) and result.get("point") is not None:
+                point = tuple(float(v) for v in result["point"])  # type: ignore[assignment]
+        self.show_landing_point(point)
         self._say(client, f"landing point set at x {point[0]:.2f}, y {point[1]:.2f}, "
                           f"z {point[2]:.2f} m (L)")
+
+    def show_landing_point(self, point: Any) -> None:
+        """Draw the landing marker at ``point`` (L, m), or hide it for None (no callback)."""
+        if point is None:
+            self.landing_point_l = None
+            self._landing.visible = False
+            self._landing_label.visible = False
+            return
+        p = (float(point[0]), float(point[1]), float(point[2]))
+        self.landing_point_l = p
+        self._landing.position = p
+        self._landing.visible = True
+        self._landing_label.position = (p[0], p[1], p[2] + 0.6)
+        self._landing_label.visible = True
 
     # ---- auth in the 3-D view ----
     def _actor(self, client: Any) -> str | None:

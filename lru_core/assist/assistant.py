@@ -276,15 +276,18 @@ class LandingAssist:
 
     # --- the step -----------------------------------------------------------------------
 
-    def update(self, inp: AssistInput, *, link: str | None = None) -> LandingSolution:
-        """Assess one output. ``link`` is the console's link to the real-time side."""
+    def update(
+        self, inp: AssistInput, *, link: str | None = None, instant: tuple[str, ...] = ()
+    ) -> LandingSolution:
+        """Assess one output. ``link`` is the console's link to the real-time side;
+        ``instant`` names further instant events the caller knows of (e.g. a stale output)."""
         cfg = self.config
         ok = inp.status == "OK" and np.isfinite(inp.position).all() and np.isfinite(inp.rpy).all()
         if ok:
             if self._history.add(inp.t, inp.position, inp.rpy):
                 self._prediction = None
             self.sea.add(inp.t, float(inp.position[2]), float(inp.rpy[0]), float(inp.rpy[1]))
-        events = self._instant_events(inp, link)
+        events = [*self._instant_events(inp, link), *instant]
         point = self.landing_point
         slow_due = inp.t >= self._next_slow_t
         if slow_due:
