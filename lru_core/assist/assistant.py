@@ -253,6 +253,7 @@ class LandingAssist:
         self._sea_state: SeaState = self.sea.estimate()
         self._next_slow_t = -math.inf
         self._fresh = True
+        self._last_t = -math.inf
 
     # --- inputs -------------------------------------------------------------------------
 
@@ -282,6 +283,15 @@ class LandingAssist:
         """Assess one output. ``link`` is the console's link to the real-time side;
         ``instant`` names further instant events the caller knows of (e.g. a stale output)."""
         cfg = self.config
+        if inp.t < self._last_t - 1.0:
+            # The clock went back (a replay seeking or looping): the past no longer precedes.
+            self._history.clear()
+            self.sea.clear()
+            self._tracker.reset()
+            self._prediction = None
+            self._next_slow_t = -math.inf
+            self._fresh = True
+        self._last_t = inp.t
         ok = inp.status == "OK" and np.isfinite(inp.position).all() and np.isfinite(inp.rpy).all()
         if ok:
             if self._history.add(inp.t, inp.position, inp.rpy):

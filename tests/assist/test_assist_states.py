@@ -195,3 +195,10 @@ def test_ik_agrees_with_what_the_assist_shows():
     _, sol = _warmed()
     q = inverse_kinematics(MODEL, np.zeros(3), np.zeros(3), POINT)
     np.testing.assert_allclose([j.value for j in sol.joints], q)
+
+
+def test_a_clock_going_back_starts_the_history_afresh():
+    assist, sol = _warmed()
+    assert sol.prediction_span_s > 15.0
+    sol = assist.update(_input(2.0))
+    assert sol.prediction_span_s == 0.0 and sol.sudden == ()
