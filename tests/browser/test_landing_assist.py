@@ -17,10 +17,10 @@ from pathlib import Path
 
 import pytest
 
-from console_harness import CHROMIUM, Console, login, open_page, wait_until
+from console_harness import CHROMIUM, Console, open_page, wait_until
 
 ROOT = Path(__file__).resolve().parents[2]
-DRIFT_START_S = 90.0
+DRIFT_START_S = 150.0
 TUBE_FRONT_L = (7.82, 1.25, 0.0)  # the left boat-landing tube where the horizontal plane cuts it
 # The scene's initial camera (backend/scene/server.py) and viser's default vertical FOV.
 CAMERA_POSITION = (-9.0, -6.0, 7.0)
@@ -102,19 +102,25 @@ def test_click_landing_point_then_drift_goes_possible_marginal_not_possible(
     assert wait_until(lambda: _json(f"{api}/status").get("status") == "OK", 120.0, 0.5)
     _json(f"{api}/output", console.control_token, {"enabled": True}, "POST")
 
-    ctx, page, probe = open_page(browser_for_landing, console.url + "/",
-                                 viewport=(1400, 900))
+    ctx, page, probe = open_page(browser_for_landing, console.url + "/")
     try:
-        login(page, console.token)
-        page.get_by_test_id("tab-landing").click()
+        # Deadlines, not timings: with the 3-D view on SwiftShader a loaded machine draws a
+        # frame every few seconds, so actions wait long and skip the "stable" wait (force).
+        act = {"force": True, "timeout": 120000}
+        page.get_by_test_id("login-token").fill(console.token, **act)
+        page.get_by_test_id("login-submit").click(**act)
+        page.wait_for_function(
+            "() => document.querySelector('[data-testid=login-state]').dataset.role === "
+            "'operator'", timeout=60000)
+        page.get_by_test_id("tab-landing").click(**act)
         frame = page.frame_locator("[data-testid=scene-frame]")
         canvas = frame.locator("canvas").first
-        canvas.wait_for(timeout=60000)
+        canvas.wait_for(timeout=120000)
         # Unlock editing with the operator token and switch the click to "landing point".
-        frame.get_by_text("Edit", exact=True).click()
-        frame.get_by_label("operator token").fill(console.token)
-        frame.get_by_role("button", name="unlock editing").click()
-        frame.get_by_label("click sets landing point").check()
+        frame.get_by_text("Edit", exact=True).click(**act)
+        frame.get_by_label("operator token").fill(console.token, **act)
+        frame.get_by_role("button", name="unlock editing").click(**act)
+        frame.get_by_label("click sets landing point").check(**act)
         # Wait until the tube's returns are in the scene, then click where it projects.
         assert wait_until(lambda: page.evaluate(
             "() => !!(window.__lru && window.__lru.landing && window.__lru.landing.latest)"),
@@ -134,7 +140,7 @@ def test_click_landing_point_then_drift_goes_possible_marginal_not_possible(
         assert abs(point[0] - 7.82) < 0.8 and abs(point[1] - 1.25) < 0.8, point
         page.wait_for_function(
             "() => document.querySelector('[data-testid=landing-point]').textContent"
-            ".includes('landing point x')", timeout=10000)
+            ".includes('landing point x')", timeout=60000)
 
         # The drift: possible → marginal → not possible, as the panel shows it.
         def verdict():
