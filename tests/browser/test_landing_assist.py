@@ -3,8 +3,10 @@ landing tube in the 3-D view; as the vessel drifts away the verdict goes LANDING
 MARGINAL → NOT POSSIBLE and the telescope bar shows amber before red.
 
 A real console (``lru console --simulate``) on a copy of ``assist_drift_away`` whose drift
-starts at 90 s (the console, the page and the 3-D view must be up before it does) and runs
-at 10 cm/s, so the telescope passes its 11.5 m limit about 25 s later.
+starts at DRIFT_START_S (the console, the page and the 3-D view must be up and the point set
+before it does: on a loaded 2-core machine viser's WebGL client takes minutes to appear) and
+runs at 10 cm/s, so the telescope passes its 11.5 m limit about 25 s later. Slow by design;
+on a quiet machine DRIFT_START_S = 60 would do.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ import pytest
 from console_harness import CHROMIUM, Console, open_page, wait_until
 
 ROOT = Path(__file__).resolve().parents[2]
-DRIFT_START_S = 150.0
+DRIFT_START_S = 240.0
 TUBE_FRONT_L = (7.82, 1.25, 0.0)  # the left boat-landing tube where the horizontal plane cuts it
 # The scene's initial camera (backend/scene/server.py) and viser's default vertical FOV.
 CAMERA_POSITION = (-9.0, -6.0, 7.0)
@@ -115,7 +117,7 @@ def test_click_landing_point_then_drift_goes_possible_marginal_not_possible(
         page.get_by_test_id("tab-landing").click(**act)
         frame = page.frame_locator("[data-testid=scene-frame]")
         canvas = frame.locator("canvas").first
-        canvas.wait_for(timeout=120000)
+        canvas.wait_for(timeout=300000)
         # Unlock editing with the operator token and switch the click to "landing point".
         frame.get_by_text("Edit", exact=True).click(**act)
         frame.get_by_label("operator token").fill(console.token, **act)
