@@ -92,15 +92,15 @@ function renderStatus() {
     d.title = `${name}: rate ${rate}, latency p50 ${lat || "—"}, p99 ${typeof st.latency_p99_ms === "number" ? st.latency_p99_ms.toFixed(1) + " ms" : "—"}${st.down ? ", DOWN" : ""}`;
     const n = document.createElement("span"); n.className = "sname"; n.textContent = name;
     const v = document.createElement("span"); v.className = "value";
-    v.textContent = st.down ? `DOWN` : `${rate} ${lat}`;
+    v.textContent = st.down ? `DOWN ${rate === "—" ? "" : rate}` : `${rate} ${lat}`;
     d.append(n, v);
     sensors.appendChild(d);
   }
 
   const pts = document.getElementById("points");
   const p = s.points || {};
-  pts.innerHTML = Object.entries(p)
-    .map(([k, v]) => `<span data-testid="points-${k}" data-kept="${v.kept}" data-dropped="${v.dropped}">${k}: ${v.kept} kept, ${v.dropped} dropped</span>`)
+  pts.innerHTML = Object.entries(p).sort(([a], [b]) => a.localeCompare(b))
+    .map(([k, v]) => `<span data-testid="points-${k}" data-kept="${v.kept}" data-dropped="${v.dropped}">${k} ${v.kept} / ${v.dropped}</span>`)
     .join("<br>");
 
   const gate = document.getElementById("gate-state");
@@ -137,11 +137,14 @@ function renderReplay(s) {
   for (const id of ["replay-play", "replay-pause", "replay-speed", "replay-seek"]) auth.setReason(id, why);
   const r = s.replay || (typeof s.source === "object" ? s.source : null) || {};
   const seek = document.getElementById("replay-seek");
+  const speedSel = document.getElementById("replay-speed");
+  if (typeof r.speed === "number" && document.activeElement !== speedSel &&
+      [...speedSel.options].some((o) => Number(o.value) === r.speed)) speedSel.value = String(r.speed);
   if (typeof r.duration_s === "number") seek.max = String(r.duration_s);
   let t = typeof r.t === "number" ? r.t : typeof r.position_s === "number" ? r.position_s : null;
   if (t === null && isReplay && latestPose && typeof latestPose.t === "number") t = latestPose.t;
   if (t !== null && document.activeElement !== seek) seek.value = String(t);
-  document.getElementById("replay-time").textContent = t !== null ? `${t.toFixed(1)} s${r.paused ? " (paused)" : ""}` : "—";
+  document.getElementById("replay-time").textContent = t !== null ? `${t.toFixed(1)}${typeof r.duration_s === "number" ? ` / ${r.duration_s.toFixed(0)}` : ""} s${r.paused ? " (paused)" : ""}` : "—";
 }
 async function replay(action, extra = {}) {
   const msg = document.getElementById("replay-message");
@@ -204,7 +207,8 @@ const stream = new Stream({
   onSocket(open, code) {
     if (!open && code === 1008) auth.refresh(); // refused upgrade: an expired login?
     linkEl.dataset.state = open ? "open" : "closed";
-    linkEl.querySelector(".link-text").textContent = open ? "backend connected" : "backend not connected";
+    linkEl.querySelector(".link-text").textContent = open ? "backend" : "no backend";
+    linkEl.title = open ? "connected to the console backend" : "not connected to the console backend (reconnecting)";
     if (open && !wasOpen) {
       log.local("connection", "connected to the console backend");
       // After a backend restart: viser may have moved, the login may have expired.

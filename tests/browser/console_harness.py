@@ -160,10 +160,15 @@ class PageProbe:
         assert self.errors == [], f"console errors: {self.errors}"
 
 
-def open_page(browser, url: str, *, viewport=(1280, 800), ignore_errors: tuple[str, ...] = ()):
+def open_page(browser, url: str, *, viewport=(1280, 800), ignore_errors: tuple[str, ...] = (),
+              palette: str | None = None):
     """A fresh context and page on ``url`` with the offline guard and the error probe."""
     context = browser.new_context(viewport={"width": viewport[0], "height": viewport[1]},
                                   accept_downloads=True)
+    # Deadlines, not timings: on a loaded 2-core machine SwiftShader makes the page slow.
+    context.set_default_timeout(90000)
+    if palette is not None:
+        context.add_init_script(f"localStorage.setItem('lru.palette', '{palette}')")
     probe = PageProbe()
 
     def guard(route):
@@ -202,4 +207,4 @@ def login(page, token: str) -> None:
     page.get_by_test_id("login-submit").click()
     page.wait_for_function(
         "() => document.querySelector('[data-testid=login-state]').dataset.role === 'operator'",
-        timeout=5000)
+        timeout=20000)
