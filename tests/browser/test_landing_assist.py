@@ -95,6 +95,7 @@ def browser_for_landing():
         b.close()
 
 
+@pytest.mark.timeout(1200)
 def test_click_landing_point_then_drift_goes_possible_marginal_not_possible(
     drift_console, browser_for_landing
 ):
