@@ -22,7 +22,7 @@ import pytest
 from console_harness import CHROMIUM, Console, open_page, wait_until
 
 ROOT = Path(__file__).resolve().parents[2]
-DRIFT_START_S = 240.0
+DRIFT_START_S = 200.0
 TUBE_FRONT_L = (7.82, 1.25, 0.0)  # the left boat-landing tube where the horizontal plane cuts it
 # The scene's initial camera (backend/scene/server.py) and viser's default vertical FOV.
 CAMERA_POSITION = (-9.0, -6.0, 7.0)
@@ -124,6 +124,8 @@ def test_click_landing_point_then_drift_goes_possible_marginal_not_possible(
         frame.get_by_label("operator token").fill(console.token, **act)
         frame.get_by_role("button", name="unlock editing").click(**act)
         frame.get_by_label("click sets landing point").check(**act)
+        # Fold the Edit folder again: open, viser's panel covers the middle of the view.
+        frame.get_by_text("Edit", exact=True).click(**act)
         # Wait until the tube's returns are in the scene, then click where it projects.
         assert wait_until(lambda: page.evaluate(
             "() => !!(window.__lru && window.__lru.landing && window.__lru.landing.latest)"),
