@@ -15,8 +15,9 @@ Frames (``type``): ``lru.state`` (channel ``pose``, the JSON telegram's object p
 ``output_enabled`` and ``t_arrival_monotonic``), ``lru.status`` (``status``),
 ``lru.scans`` (``scans``: points in L as integer millimetres, ``points_l_mm``, with their
 class 0 dropped / 1 kept / 2 landmark inlier) and ``lru.detections`` (``detections``: line
-segments and arcs in L, m, and the landmark map), both at the scene rate, and
-``lru.event`` (``events``).
+segments and arcs in L, m, and the landmark map), both at the scene rate,
+``lru.event`` (``events``) and ``lru.landing`` (``landing``: the landing assist's solution,
+10 Hz, see :mod:`backend.api.routes.landing`).
 """
 
 from __future__ import annotations
@@ -36,14 +37,14 @@ import numpy as np
 
 log = logging.getLogger(__name__)
 
-CHANNELS = ("pose", "status", "scans", "detections", "events")
+CHANNELS = ("pose", "status", "scans", "detections", "events", "landing")
 DEFAULT_CHANNELS = ("pose",)
 _LATENCY_WINDOW = 20_000
 BURST = 8
 """Frames of a queued channel an idle client may have waiting (see StreamClient)."""
 _QUEUED = frozenset({"pose", "events"})
 # Status and events first: small, and a slow client should still see them.
-_SEND_ORDER = ("status", "events", "pose", "detections", "scans")
+_SEND_ORDER = ("status", "events", "landing", "pose", "detections", "scans")
 
 
 def _json_default(value: Any) -> Any:
@@ -260,6 +261,8 @@ class StreamHub:
             frames = payload
         elif kind == "event":
             frames = [Frame("events", {"type": "lru.event", **payload})]
+        elif kind == "landing":  # the landing assist's solution (backend.assist), 10 Hz
+            frames = [Frame("landing", {"type": "lru.landing", **payload})]
         else:
             return  # status frames come from _status_loop at their own rate
         for client in list(self.clients):
