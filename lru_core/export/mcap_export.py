@@ -241,31 +241,34 @@ def _axis_flags(pose: Any) -> dict[str, Any]:
     }
 
 
-def _streams(
-    reader: RecordingReader,
-    summary: ExportSummary,
-    window: tuple[float | None, float | None],
-    rerun: _Rerun | None,
-) -> list[Iterator[Item]]:
-    t_min, t_max = window
+class _TopicStreams:
+    """One time-ordered message iterator per source table of a recording, inside a window."""
 
-    def bad_row(err: RecordingError) -> None:
-        summary.note(f"skipped: {err}")
+    def __init__(
+        self, reader: RecordingReader, summary: ExportSummary,
+        window: tuple[float | None, float | None],
+    ) -> None:
+        self.reader = reader
+        self.summary = summary
+        self.t_min, self.t_max = window
 
-    def inside(t: float) -> bool:
-        return (t_min is None or t >= t_min) and (t_max is None or t <= t_max)
+    def bad_row(self, err: RecordingError) -> None:
+        self.summary.note(f"skipped: {err}")
 
-    def scans() -> Iterator[Item]:
-        for scan in reader.iter_scans(bad_row, t_min, t_max):
+    def inside(self, t: float) -> bool:
+        return (self.t_min is None or t >= self.t_min) and (self.t_max is None or t <= self.t_max)
+
+    def scans(self) -> Iterator[Item]:
+        for scan in self.reader.iter_scans(self.bad_row, self.t_min, self.t_max):
             ns = fm.to_ns(scan.t)
             yield ns, 3, f"/scan/{scan.scanner}", fm.laser_scan(scan, ns)
 
-    def imu() -> Iterator[Item]:
-        for sample in reader.iter_imu(bad_row, t_min, t_max):
+    def imu(self) -> Iterator[Item]:
+        for sample in self.reader.iter_imu(self.bad_row, self.t_min, self.t_max):
             ns = fm.to_ns(sample.t)
             yield ns, 2, "/imu", fm.imu_json(sample, ns)
 
-    def poses(rows: Iterable[RecordedPose]) -> Iterator[Item]:
+    def poses(self, rows: Iterable[RecordedPose]) -> Iterator[Item]:
         for batch in _batched(rows, 256):  # quaternions a batch at a time, in numpy
             positions = np.array([p.position for p in batch]).tolist()
             quaternions = fm.rpy_to_quaternions([p.rpy for p in batch]).tolist()
@@ -276,30 +279,31 @@ def _streams(
                 yield ns, 1, "/pose", pose_message
                 yield ns, 1, "/status", fm.status_json(pose, ns)
 
-    def truth() -> Iterator[Item]:
-        track = reader.truth(bad_row)
+    def truth(self) -> Iterator[Item]:
+        track = self.reader.truth(self.bad_row)
         if track is None:
             return
         keep = np.ones(track.t.shape, dtype=bool)
-        if t_min is not None:
-            keep &= track.t >= t_min
-        if t_max is not None:
-            keep &= track.t <= t_max
+        if self.t_min is not None:
+            keep &= track.t >= self.t_min
+        if self.t_max is not None:
+            keep &= track.t <= self.t_max
         times = np.round(track.t[keep] * 1e9).astype(np.int64).tolist()
         positions = track.position[keep].tolist()
         quaternions = fm.rpy_to_quaternions(track.rpy[keep]).tolist()
         for ns, position, quaternion in zip(times, positions, quaternions):
             yield ns, 4, "/truth", fm.pose_messages_q(ns, position, quaternion)[1]
 
-    def events() -> Iterator[Item]:
-        for event in reader.events(bad_row, t_min, t_max):
+    def events(self) -> Iterator[Item]:
+        for event in self.reader.events(self.bad_row, self.t_min, self.t_max):
             ns = fm.to_ns(event.t)
             yield ns, 5, "/events", fm.event_json(event, ns)
 
-    def static_tf() -> Iterator[Item]:
+    def static_tf(self) -> Iterator[Item]:
+        summary = self.summary
         if summary.t_start is None or summary.t_end is None:
             return
-        sensors = {**reader.rig.scanners, **reader.rig.imus}
+        sensors = {**self.reader.rig.scanners, **self.reader.rig.imus}
         k = 0
         while True:
             t = summary.t_start + k * STATIC_TF_PERIOD_S
@@ -310,37 +314,43 @@ def _streams(
                 yield ns, 0, "/tf", fm.body_to_sensor(ns, name, mount)
             k += 1
 
-    def landmarks(scenes: list) -> Iterator[Item]:
+    def landmarks(self, scenes: list) -> Iterator[Item]:
         for t, scanner, views, rpy_used, normal, rate in scenes:
-            if inside(t):
+            if self.inside(t):
                 ns = fm.to_ns(t)
                 lifetime = 2.0 / rate
-                yield (
-                    ns,
-                    6,
-                    "/landmarks",
-                    fm.landmarks_update(ns, scanner, views, rpy_used, normal, lifetime),
-                )
+                update = fm.landmarks_update(ns, scanner, views, rpy_used, normal, lifetime)
+                yield ns, 6, "/landmarks", update
 
+
+def _streams(
+    reader: RecordingReader,
+    summary: ExportSummary,
+    window: tuple[float | None, float | None],
+    rerun: _Rerun | None,
+) -> list[Iterator[Item]]:
+    topics = _TopicStreams(reader, summary, window)
     try:
         has_poses = reader.count("poses") > 0
     except RecordingError:
         has_poses = "poses" in reader.tables  # damaged: read what there is
     out = [
-        _guard("laser_scans", scans(), summary),
-        _guard("imu_samples", imu(), summary),
-        _guard("truth", truth(), summary),
-        _guard("events", events(), summary),
-        _guard("rig", static_tf(), summary),
+        _guard("laser_scans", topics.scans(), summary),
+        _guard("imu_samples", topics.imu(), summary),
+        _guard("truth", topics.truth(), summary),
+        _guard("events", topics.events(), summary),
+        _guard("rig", topics.static_tf(), summary),
     ]
     if has_poses:
         summary.pose_source = "recording"
-        out.append(_guard("poses", poses(reader.iter_poses(bad_row, t_min, t_max)), summary))
+        rows = reader.iter_poses(topics.bad_row, topics.t_min, topics.t_max)
+        out.append(_guard("poses", topics.poses(rows), summary))
     elif rerun is not None and rerun.poses:
         summary.pose_source = "re-run"
-        out.append(_guard("poses", poses(p for p in rerun.poses if inside(p.t)), summary))
+        rows = (p for p in rerun.poses if topics.inside(p.t))
+        out.append(_guard("poses", topics.poses(rows), summary))
     if rerun is not None:
-        out.append(_guard("landmarks", landmarks(rerun.scenes), summary))
+        out.append(_guard("landmarks", topics.landmarks(rerun.scenes), summary))
     return out
 
 

@@ -258,8 +258,15 @@ def _jacket(b: _Builder) -> None:
         ys.append(_r(y, 2))
     b.parameters.update(legs=n_legs, leg_radius_m=radii, leg_x_m=xs, leg_y_m=ys)
     nearest = min(x - r for x, r in zip(xs, radii))
+    _wall_behind(b, nearest)
+    _thin_posts(b, nearest)
+    _box_corners(b)
+    _slabs_and_tubes(b)
 
-    wall = rng.random() < 0.5
+
+def _wall_behind(b: _Builder, nearest: float) -> None:
+    """Half of the jackets get a long wall behind their legs (one surface, many pieces)."""
+    wall = b.rng.random() < 0.5
     b.parameters["wall"] = wall
     if wall:
         x_wall = b.uniform(min(nearest + 2.0, 18.0), 20.0)
@@ -271,6 +278,10 @@ def _jacket(b: _Builder) -> None:
         b.parameters.update(wall_x_m=_r(x_wall, 2), wall_yaw_deg=_r(math.degrees(yaw), 1),
                             wall_width_m=_r(width, 1))
 
+
+def _thin_posts(b: _Builder, nearest: float) -> None:
+    """A row of railing posts in front of the legs, in half of the jackets."""
+    rng = b.rng
     posts = int(rng.integers(3, 10)) if rng.random() < 0.5 else 0
     b.parameters["thin_posts"] = posts
     if posts:
@@ -289,6 +300,10 @@ def _jacket(b: _Builder) -> None:
         b.parameters.update(thin_posts=placed, post_x_m=_r(x_post, 2),
                             post_radius_m=_r(radius))
 
+
+def _box_corners(b: _Builder) -> None:
+    """Box corners, which a naive arc detector takes for pillars."""
+    rng = b.rng
     corners = int(rng.integers(1, 3)) if rng.random() < 0.5 else 0
     placed = 0
     for k in range(corners):
@@ -304,6 +319,10 @@ def _jacket(b: _Builder) -> None:
                 break
     b.parameters["box_corners"] = placed
 
+
+def _slabs_and_tubes(b: _Builder) -> None:
+    """What the vertical scanner sees: slabs and horizontal tubes, at least one of them."""
+    rng = b.rng
     slabs = int(rng.integers(0, 4))
     tubes = int(rng.integers(0, 4))
     if slabs + tubes == 0:
