@@ -25,6 +25,9 @@ CHROMIUM_ARGS = [
     "--headless=new", "--no-sandbox",
     # WebGL without a GPU (viser's client): SwiftShader through ANGLE.
     "--use-gl=angle", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+    # Only WebGL goes through SwiftShader: compositing and 2-D canvases (the strip charts)
+    # through its software GL cost ~10x per frame (p50 150 ms instead of 17 ms here).
+    "--disable-gpu-compositing", "--disable-accelerated-2d-canvas",
     "--disable-background-networking", "--disable-component-update", "--disable-sync",
     "--no-first-run", "--disable-extensions", "--mute-audio",
 ]
