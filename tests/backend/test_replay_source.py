@@ -45,5 +45,9 @@ def test_replay_control_on_a_replay_source(tmp_path):
         assert played["paused"] is False
         bad = c.post(f"{API}/replay", json={"action": "seek", "t": -1.0}, headers=op)
         assert bad.status_code == 422 and bad.json()["detail"][0]["loc"][-1] == "t"
-        events = [e for e in c.get(f"{API}/events").json()["events"] if e["kind"] == "replay"]
-        assert {e["actor"] for e in events} == {"op"} and len(events) >= 3
+        def replay_events() -> list[dict]:
+            return [e for e in c.get(f"{API}/events").json()["events"] if e["kind"] == "replay"]
+
+        # The real-time process logs each action; its events reach the store a moment later.
+        assert wait_for(lambda: len(replay_events()) >= 3, 10.0), replay_events()
+        assert {e["actor"] for e in replay_events()} == {"op"}

@@ -122,10 +122,13 @@ def test_commands_are_acknowledged_and_the_gate_rules_hold(console) -> None:
     with pytest.raises(CommandError, match="enabled"):
         session.command("output", enabled="yes")
     assert wait_for(lambda: session.status()["status"] == "OK", 30.0)
+    # Telegrams that arrived before the command was even sent were sent with the gate off
+    # (the acknowledgement itself may come late on a loaded machine).
+    t_command = time.monotonic()
     assert session.command("output", enabled=True, actor="ctl")["enabled"] is True
     t_on = time.monotonic()
     assert wait_for(lambda: session.status()["output_enabled"] is True, 2.0)
-    before = [parse_tss1(d)["status"] for t, d in list(sinks["tss1"].data) if t < t_on - 0.2]
+    before = [parse_tss1(d)["status"] for t, d in list(sinks["tss1"].data) if t < t_command]
     assert before and set(before) <= {"f", "u"}  # the gate was off since the start
     # Valid telegrams go out now: an upper-case TSS1 status.
     assert wait_for(lambda: {parse_tss1(d)["status"] for d in sinks["tss1"].since(t_on)}
