@@ -120,22 +120,24 @@ def test_click_landing_point_then_drift_goes_possible_marginal_not_possible(
         canvas = frame.locator("canvas").first
         canvas.wait_for(timeout=300000)
         # Unlock editing with the operator token and switch the click to "landing point".
-        # Events are dispatched to viser's controls directly: its panel is a bottom sheet in
-        # the narrow iframe, and scrolling it into view can hang on a loaded machine.
+        # Real mouse clicks at the controls' boxes: viser's panel is a bottom sheet in the
+        # narrow iframe, and Playwright's scrolling it into view hangs on a loaded machine.
         wait = {"timeout": 120000}
-        frame.get_by_text("Edit", exact=True).dispatch_event("click", **wait)
-        token_field = frame.get_by_label("operator token")
-        token_field.wait_for(state="attached", **wait)
-        token_field.evaluate(
-            "(el, v) => { Object.getOwnPropertyDescriptor(HTMLInputElement.prototype, 'value')"
-            ".set.call(el, v); el.dispatchEvent(new Event('input', {bubbles: true})); }",
-            console.token)
+
+        def click(locator):
+            locator.wait_for(state="visible", **wait)
+            b = locator.bounding_box()
+            page.mouse.click(b["x"] + b["width"] / 2, b["y"] + b["height"] / 2)
+
+        click(frame.get_by_text("Edit", exact=True))
+        click(frame.get_by_label("operator token"))
+        page.keyboard.type(console.token)
         time.sleep(3.0)  # the text reaches the server before the button does
-        frame.get_by_role("button", name="unlock editing").dispatch_event("click", **wait)
-        frame.get_by_label("click sets landing point").dispatch_event("click", **wait)
+        click(frame.get_by_role("button", name="unlock editing"))
+        click(frame.get_by_label("click sets landing point"))
         time.sleep(2.0)
         # Fold the Edit folder again: open, viser's panel covers the middle of the view.
-        frame.get_by_text("Edit", exact=True).dispatch_event("click", **wait)
+        click(frame.get_by_text("Edit", exact=True))
         # Wait until the tube's returns are in the scene, then click where it projects.
         assert wait_until(lambda: page.evaluate(
             "() => !!(window.__lru && window.__lru.landing && window.__lru.landing.latest)"),
