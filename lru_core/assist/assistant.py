@@ -149,70 +149,8 @@ class LandingSolution:
 
     def to_json(self) -> dict[str, Any]:
         """The API / panel shape: metres and degrees, nan as None."""
-
-        def num(v: float | None, scale: float = 1.0) -> float | None:
-            if v is None or not math.isfinite(v):
-                return None
-            return float(v) * scale
-
-        joints = []
-        for i, a in enumerate(self.joints):
-            s = _TO_EDGE[i]
-            joints.append(
-                {
-                    "name": a.name,
-                    "unit": JOINT_UNITS[i],
-                    "value": num(a.value, s),
-                    "rate": num(a.rate, s),
-                    "sigma": num(a.sigma, s),
-                    "lower": num(a.lower, s),
-                    "upper": num(a.upper, s),
-                    "amber_zone": num(a.amber_zone, s),
-                    "margin": num(a.margin, s),
-                    "predicted_low": num(a.predicted_low, s),
-                    "predicted_high": num(a.predicted_high, s),
-                    "state": a.state,
-                    "raw_state": a.raw_state,
-                    "reasons": list(a.reasons),
-                    "actual": (
-                        num(self.actual.joints[i], s) if self.actual is not None else None
-                    ),
-                }
-            )
-        park = None
-        if self.park is not None:
-            p = self.park
-            park = {
-                "target_x": num(p.target_position_l[0]),
-                "target_y": num(p.target_position_l[1]),
-                "target_yaw_deg": num(p.target_yaw, _TO_EDGE[1]),
-                "dx": num(p.offset_l[0]),
-                "dy": num(p.offset_l[1]),
-                "surge_m": num(p.surge_m),
-                "sway_m": num(p.sway_m),
-                "yaw_deg": num(p.yaw_rad, _TO_EDGE[1]),
-                "distance_now_m": num(p.distance_now_m),
-                "distance_parked_m": num(p.distance_parked_m),
-                "joints_parked": {
-                    j: num(p.joints_parked[i], _TO_EDGE[i]) for i, j in enumerate(JOINTS)
-                },
-            }
-        actual = None
-        if self.actual is not None:
-            a = self.actual
-            actual = {
-                "mode": a.mode,
-                "joints": {j: num(a.joints[i], _TO_EDGE[i]) for i, j in enumerate(JOINTS)},
-                "difference": {
-                    j: num(a.difference[i], _TO_EDGE[i]) for i, j in enumerate(JOINTS)
-                },
-                "tip_distance_m": num(a.tip_distance_m),
-                "tip_along_boom_m": num(a.tip_along_boom_m),
-                "age_s": num(a.age_s),
-                "stale": a.stale,
-            }
         return {
-            "t": num(self.t),
+            "t": _num(self.t),
             "status": self.status,
             "output_enabled": self.output_enabled,
             "landing_point": (
@@ -223,14 +161,73 @@ class LandingSolution:
             "reasons": list(self.reasons),
             "instant_events": list(self.instant_events),
             "sudden": list(self.sudden),
-            "prediction_span_s": num(self.prediction_span_s),
-            "distance_m": num(self.distance_m),
-            "horizontal_distance_m": num(self.horizontal_distance_m),
-            "joints": joints,
-            "park": park,
+            "prediction_span_s": _num(self.prediction_span_s),
+            "distance_m": _num(self.distance_m),
+            "horizontal_distance_m": _num(self.horizontal_distance_m),
+            "joints": [self._joint_json(i, a) for i, a in enumerate(self.joints)],
+            "park": None if self.park is None else _park_json(self.park),
             "sea_state": self.sea.to_json(),
-            "gangway": actual,
+            "gangway": None if self.actual is None else _actual_json(self.actual),
         }
+
+    def _joint_json(self, i: int, a: Any) -> dict[str, Any]:
+        s = _TO_EDGE[i]
+        return {
+            "name": a.name,
+            "unit": JOINT_UNITS[i],
+            "value": _num(a.value, s),
+            "rate": _num(a.rate, s),
+            "sigma": _num(a.sigma, s),
+            "lower": _num(a.lower, s),
+            "upper": _num(a.upper, s),
+            "amber_zone": _num(a.amber_zone, s),
+            "margin": _num(a.margin, s),
+            "predicted_low": _num(a.predicted_low, s),
+            "predicted_high": _num(a.predicted_high, s),
+            "state": a.state,
+            "raw_state": a.raw_state,
+            "reasons": list(a.reasons),
+            "actual": _num(self.actual.joints[i], s) if self.actual is not None else None,
+        }
+
+
+def _num(v: float | None, scale: float = 1.0) -> float | None:
+    """A finite number at the edge's scale, else None (JSON has no nan)."""
+    if v is None or not math.isfinite(v):
+        return None
+    return float(v) * scale
+
+
+def _per_joint(values: Any) -> dict[str, float | None]:
+    return {j: _num(values[i], _TO_EDGE[i]) for i, j in enumerate(JOINTS)}
+
+
+def _park_json(p: ParkAdvice) -> dict[str, Any]:
+    return {
+        "target_x": _num(p.target_position_l[0]),
+        "target_y": _num(p.target_position_l[1]),
+        "target_yaw_deg": _num(p.target_yaw, _TO_EDGE[1]),
+        "dx": _num(p.offset_l[0]),
+        "dy": _num(p.offset_l[1]),
+        "surge_m": _num(p.surge_m),
+        "sway_m": _num(p.sway_m),
+        "yaw_deg": _num(p.yaw_rad, _TO_EDGE[1]),
+        "distance_now_m": _num(p.distance_now_m),
+        "distance_parked_m": _num(p.distance_parked_m),
+        "joints_parked": _per_joint(p.joints_parked),
+    }
+
+
+def _actual_json(a: ActualGangway) -> dict[str, Any]:
+    return {
+        "mode": a.mode,
+        "joints": _per_joint(a.joints),
+        "difference": _per_joint(a.difference),
+        "tip_distance_m": _num(a.tip_distance_m),
+        "tip_along_boom_m": _num(a.tip_along_boom_m),
+        "age_s": _num(a.age_s),
+        "stale": a.stale,
+    }
 
 
 @dataclass

@@ -15,7 +15,7 @@ from __future__ import annotations
 from collections.abc import Iterator
 
 import pytest
-from console_helpers import (
+from tests.helpers.console import (
     Console, ConsoleServer, UdpTelegrams, end_process, wait_for, wait_attached, write_config,
 )
 from fastapi.testclient import TestClient

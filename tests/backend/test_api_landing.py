@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 
 import pytest
-from console_helpers import API, bearer, wait_for
+from tests.helpers.console import API, bearer, wait_for
 
 
 def _landing(client, tokens):

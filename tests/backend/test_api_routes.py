@@ -10,7 +10,7 @@ import subprocess
 import tomllib
 
 import pytest
-from console_helpers import API, LRU, wait_for, wait_status_ok
+from tests.helpers.console import API, LRU, wait_for, wait_status_ok
 
 from backend.api.routes.ready import readiness
 from backend.core.state_store import StateStore

@@ -16,7 +16,7 @@ from backend.core.settings import ConsoleSettings
 from backend.main import ConsoleStartError, create_app
 from lru_core.config import load_config
 
-from console_helpers import API, LRU, TEST_ORIGIN, bearer, write_config
+from tests.helpers.console import API, LRU, TEST_ORIGIN, bearer, write_config
 
 GOOD_BOX = {"kind": "include", "frame": "vessel", "x_min_m": 6.5, "x_max_m": 20.0,
             "second_min_m": -15.0, "second_max_m": 15.0}

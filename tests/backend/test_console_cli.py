@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import subprocess
 
-from console_helpers import LRU, write_config
+from tests.helpers.console import LRU, write_config
 
 from backend.core.auth import verify_token
 from backend.core.state_store import StateStore

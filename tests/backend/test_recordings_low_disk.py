@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import shutil
 
-from console_helpers import API, wait_attached, wait_for, write_config
+from tests.helpers.console import API, wait_attached, wait_for, write_config
 from fastapi.testclient import TestClient
 
 from backend.core.auth import create_token

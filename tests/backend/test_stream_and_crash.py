@@ -13,7 +13,7 @@ import time
 
 import pytest
 import websockets
-from console_helpers import ConsoleServer, wait_attached, wait_for
+from tests.helpers.console import ConsoleServer, wait_attached, wait_for
 from websockets.sync.client import connect
 
 N_CLIENTS = 50
@@ -115,7 +115,7 @@ def test_the_gangway_client_example_waits_for_ready_and_follows_the_gate(server)
     import subprocess
     import sys
 
-    from console_helpers import REPO
+    from tests.helpers.console import REPO
 
     srv, _ = server
     r = subprocess.run([sys.executable, str(REPO / "scripts" / "gangway_client.py"), "--url",
@@ -188,7 +188,7 @@ def _token(srv: ConsoleServer) -> str:
     """An operator token made with the CLI, as an operator would."""
     import subprocess
 
-    from console_helpers import LRU
+    from tests.helpers.console import LRU
 
     name = f"op-{time.monotonic_ns()}"
     r = subprocess.run([LRU, "console", "token", "add", name, "--role", "operator",

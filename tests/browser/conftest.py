@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from console_harness import CHROMIUM, CHROMIUM_ARGS, Console, open_page
+from tests.helpers.browser import CHROMIUM, CHROMIUM_ARGS, Console, open_page
 
 if not Path(CHROMIUM).exists():  # pragma: no cover - `make test` installs it
     pytest.skip("Debian chromium missing (make browser)", allow_module_level=True)

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
-from console_harness import LRU, login, wait_until
+from tests.helpers.browser import LRU, login, wait_until
 
 READOUTS = ["x", "y", "z", "roll", "pitch", "yaw"]
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import time
 
-from console_harness import wait_until
+from tests.helpers.browser import wait_until
 
 STALE_CHECK = """() => {
     const stale = getComputedStyle(document.documentElement).getPropertyValue('--stale').trim();

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 
-from console_harness import CHROMIUM, Console, open_page, wait_until
+from tests.helpers.browser import CHROMIUM, Console, open_page, wait_until
 
 ROOT = Path(__file__).resolve().parents[2]
 DRIFT_START_S = 200.0
@@ -87,7 +87,7 @@ def drift_console(tmp_path_factory):
 def browser_for_landing():
     from playwright.sync_api import sync_playwright
 
-    from console_harness import CHROMIUM_ARGS
+    from tests.helpers.browser import CHROMIUM_ARGS
 
     with sync_playwright() as p:
         b = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)

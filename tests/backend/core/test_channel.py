@@ -24,7 +24,7 @@ from backend.core.channel import (
 from backend.core.scene_frame import SceneFrame, ScannerScene, scene_from_body, scene_to_body
 from backend.core.supervisor import Supervisor
 
-from _realtime_helpers import wait_for
+from tests.helpers.realtime import wait_for
 
 
 def test_frames_round_trip_with_arrays_and_bad_frames_are_refused() -> None:

@@ -20,7 +20,7 @@ from lru_core.cli import main as lru_main
 from lru_core.recording import RecordingReader
 from lru_core.telegrams import parse_tss1
 
-from _realtime_helpers import UdpSink, console_config, wait_for
+from tests.helpers.realtime import UdpSink, console_config, wait_for
 
 STATUS_KEYS = {"status", "sensors", "contamination", "reconnects", "bad_frames", "imu_dropped",
                "output_enabled", "recording", "source", "points", "link", "rt_pid", "restarts"}

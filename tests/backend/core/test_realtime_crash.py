@@ -24,7 +24,7 @@ import pytest
 from backend.core.session import CommandError, ConsoleSession, SourceSpec
 from lru_core.config import config_to_toml
 
-from _realtime_helpers import UdpSink, console_config, wait_for
+from tests.helpers.realtime import UdpSink, console_config, wait_for
 
 REPO = Path(__file__).resolve().parents[3]
 

@@ -10,7 +10,7 @@ import pytest
 from backend.core.session import CommandError, ConsoleSession, SourceSpec
 from lru_core.sim import simulate, write_recording
 
-from _realtime_helpers import UdpSink, console_config, wait_for
+from tests.helpers.realtime import UdpSink, console_config, wait_for
 
 
 def test_replay_source_plays_pauses_and_seeks_over_the_channel(tmp_path) -> None:
