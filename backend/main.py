@@ -19,9 +19,13 @@ from contextlib import asynccontextmanager
 from pathlib import Path
 from typing import Any
 
-from fastapi import FastAPI
+import math
+
+from fastapi import FastAPI, Request
+from fastapi.encoders import jsonable_encoder
+from fastapi.exceptions import RequestValidationError
 from fastapi.openapi.docs import get_swagger_ui_html
-from fastapi.responses import HTMLResponse
+from fastapi.responses import HTMLResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
 from starlette.concurrency import run_in_threadpool
 
@@ -182,6 +186,25 @@ def _offline_docs(app: FastAPI) -> None:
         )
 
 
+def _json_safe(value: Any) -> Any:
+    """Non-finite floats as their names: JSON has no NaN, and the 422 echoes the input."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return str(value)
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_json_safe(v) for v in value]
+    return value
+
+
+async def _validation_error(_request: Request, exc: Exception) -> JSONResponse:
+    """FastAPI's 422, naming the field, also when the body held NaN or Infinity (which
+    Python's JSON reader accepts and the default handler then fails to encode: a 500)."""
+    assert isinstance(exc, RequestValidationError)
+    return JSONResponse(status_code=422,
+                        content={"detail": _json_safe(jsonable_encoder(exc.errors()))})
+
+
 def create_app(settings: ConsoleSettings) -> FastAPI:
     """The console app (the lifespan starts the session when the server starts).
 
@@ -204,6 +227,7 @@ def create_app(settings: ConsoleSettings) -> FastAPI:
         docs_url=None, redoc_url=None, openapi_url="/api/openapi.json", lifespan=lifespan,
     )
     app.state.console = ctx
+    app.add_exception_handler(RequestValidationError, _validation_error)
     _offline_docs(app)
     app.include_router(api_router)
     app.add_middleware(OriginCheckMiddleware, allowed_origins=cfg.auth.allowed_origins)

@@ -77,6 +77,17 @@ def test_a_bad_box_field_is_422_naming_it(client, tokens, body, field):
     assert any(field in text for text in named), named
 
 
+def test_a_nan_in_the_body_is_422_naming_the_field_not_a_500(client, tokens):
+    # Python's JSON reader takes NaN; the 422 that echoes it must still encode.
+    text = ('{"scanner": "horizontal", "boxes": [{"kind": "include", "frame": "vessel", '
+            '"x_min_m": NaN, "x_max_m": 20.0, "second_min_m": -15.0, "second_max_m": 15.0}]}')
+    r = client.put(f"{API}/boxes", content=text, headers={
+        **bearer(tokens["operator"]), "Content-Type": "application/json"})
+    assert r.status_code == 422, r.text
+    locs = [".".join(str(p) for p in e["loc"]) for e in r.json()["detail"]]
+    assert any("x_min_m" in loc for loc in locs), locs
+
+
 @pytest.mark.parametrize("path,body,field", [
     ("/output", {"enabled": "yes"}, "enabled"),
     ("/output", {"enabeld": True}, "enabeld"),
