@@ -16,7 +16,7 @@ a converged pose joins the map. A walking person drifts out of the gate and neve
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numba
 import numpy as np

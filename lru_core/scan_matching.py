@@ -45,7 +45,7 @@ from .landmarks.geometry import (
     segment_ends,
 )
 from .landmarks.ransac import detect_landmarks
-from .landmarks.types import ArcLandmark, LandmarkKind, LandmarkSet
+from .landmarks.types import LandmarkKind, LandmarkSet
 from .preprocess import BoxSet, PreprocessedScan, preprocess_scan
 from .projection import (
     PLANE_AXES,

@@ -23,7 +23,7 @@ import argparse
 import numpy as np
 
 from lru_core.assist.evaluation import run_assist_on_truth
-from lru_core.assist.gangway import JOINTS, GangwayModel, inverse_kinematics_batch
+from lru_core.assist.gangway import GangwayModel, inverse_kinematics_batch
 from lru_core.assist.prediction import PREDICTORS, predict_extremes
 from lru_core.config.assist import AssistConfig
 from lru_core.sim import load_scenario, scenario_from_dict

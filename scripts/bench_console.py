@@ -272,7 +272,7 @@ port = {receiver.port}
     t_load = time.monotonic()
     load = run_load(console.url, viser_port, 5, 20.0, args.duration).get()
     status = console.get("/status")
-    print(f"2. lru console, 5 stream clients, REST poller 20 req/s, "
+    print("2. lru console, 5 stream clients, REST poller 20 req/s, "
           + (f"1 viser client ({load['viser_messages']} scene messages)" if viser_port else
              "no viser client (backend/scene is not on this branch)"))
     print(f"   scan -> telegram p99: {_scan_p99(status)} (real-time process, last 2,000 scans)")

@@ -36,7 +36,6 @@ from .prediction import PoseHistory, predict_extremes
 from .sea_state import SeaState, SeaStateEstimator
 from .states import (
     AMBER,
-    GREEN,
     MARGINAL,
     POSSIBLE,
     JointAssessment,

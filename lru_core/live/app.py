@@ -9,7 +9,6 @@ which tears everything down in reverse order.
 from __future__ import annotations
 
 import signal
-import sys
 import threading
 from collections.abc import Callable, Sequence
 from pathlib import Path

@@ -15,8 +15,9 @@ from __future__ import annotations
 from collections.abc import Iterator
 
 import pytest
+from tests.helpers.udp import UdpSink
 from tests.helpers.console import (
-    Console, ConsoleServer, UdpTelegrams, end_process, wait_for, wait_attached, write_config,
+    Console, ConsoleServer, end_process, wait_for, wait_attached, write_config,
 )
 from fastapi.testclient import TestClient
 
@@ -83,9 +84,9 @@ def attach_app(console):
 
 
 @pytest.fixture(scope="module")
-def server(tmp_path_factory) -> Iterator[tuple[ConsoleServer, UdpTelegrams]]:
+def server(tmp_path_factory) -> Iterator[tuple[ConsoleServer, UdpSink]]:
     """A console subprocess on loopback (anonymous reads) with a UDP JSON telegram target."""
-    telegrams = UdpTelegrams()
+    telegrams = UdpSink()
     home = tmp_path_factory.mktemp("server")
     config_path = write_config(home, extra=f"""
 [[drivers.telegrams.targets]]

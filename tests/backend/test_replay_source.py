@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import subprocess
 
-from tests.helpers.console import API, LRU, wait_attached, write_config
+from tests.helpers.console import API, LRU, wait_attached, wait_for, write_config
 from fastapi.testclient import TestClient
 
 from backend.core.auth import create_token

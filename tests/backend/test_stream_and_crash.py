@@ -134,7 +134,7 @@ def test_a_killed_web_process_leaves_telegrams_going_and_a_new_console_reattache
     srv.kill()  # SIGKILL of the uvicorn process
     t_kill = time.monotonic()
     time.sleep(1.5)
-    assert telegrams.count_between(t_kill + 0.2, t_kill + 1.5) > 20  # 100 Hz goes on
+    assert telegrams.count_json_between(t_kill + 0.2, t_kill + 1.5) > 20  # 100 Hz goes on
     os.kill(rt_pid, 0)  # still alive
     srv.start()
     after = wait_attached(srv.status, 120.0)

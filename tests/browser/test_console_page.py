@@ -4,11 +4,9 @@ tests 1-6, 8 and 9's measurement). One console serves the whole module."""
 from __future__ import annotations
 
 import io
-import json
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 from PIL import Image

@@ -3,13 +3,10 @@
 
 from __future__ import annotations
 
-import json
 import os
 import signal
-import socket
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -95,41 +92,6 @@ class Console:
 
 
 # --- a real uvicorn subprocess -------------------------------------------------------------
-class UdpTelegrams:
-    """A JSON telegram target on 127.0.0.1 that records (monotonic receive time, seq)."""
-
-    def __init__(self) -> None:
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.bind(("127.0.0.1", 0))
-        self.sock.settimeout(0.2)
-        self.port = self.sock.getsockname()[1]
-        self.received: list[tuple[float, int]] = []
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, daemon=True)
-        self._thread.start()
-
-    def _run(self) -> None:
-        while not self._stop.is_set():
-            try:
-                data = self.sock.recv(65536)
-            except TimeoutError:
-                continue
-            except OSError:
-                return
-            try:
-                self.received.append((time.monotonic(), json.loads(data)["seq"]))
-            except (ValueError, KeyError):
-                pass
-
-    def count_between(self, t0: float, t1: float) -> int:
-        return sum(t0 <= t < t1 for t, _ in list(self.received))
-
-    def close(self) -> None:
-        self._stop.set()
-        self._thread.join(2.0)
-        self.sock.close()
-
-
 class ConsoleServer:
     """``lru console`` in a subprocess on 127.0.0.1 (port chosen by the OS)."""
 

@@ -9,7 +9,6 @@ valid: TSS1 lower-case status, JSON ``output_enabled: false``; ``$PSXN,23`` unch
 from __future__ import annotations
 
 import json
-import socket
 import sqlite3
 import threading
 import time
@@ -22,38 +21,7 @@ from lru_core.live.gate import GateRefused, OutputGate
 from lru_core.live.session import LiveSession
 from lru_core.recording import RecordingReader
 from lru_core.telegrams import parse_tss1
-
-
-class _Sink:
-    """A UDP socket on 127.0.0.1 collecting (arrival time, datagram) in a thread."""
-
-    def __init__(self) -> None:
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.bind(("127.0.0.1", 0))
-        self.sock.settimeout(0.1)
-        self.port = self.sock.getsockname()[1]
-        self.data: list[tuple[float, bytes]] = []
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, daemon=True)
-        self._thread.start()
-
-    def _run(self) -> None:
-        while not self._stop.is_set():
-            try:
-                self.data.append((time.monotonic(), self.sock.recv(65536)))
-            except TimeoutError:
-                continue
-
-    def between(self, t0: float, t1: float) -> list[bytes]:
-        return [d for t, d in list(self.data) if t0 <= t < t1]
-
-    def close(self) -> None:
-        self._stop.set()
-        self._thread.join(2.0)
-        self.sock.close()
-
-
-# -- the rules on their own (a clock we drive) -------------------------------------------------
+from tests.helpers.udp import UdpSink
 
 
 def test_gate_rules_with_a_driven_clock() -> None:
@@ -103,7 +71,7 @@ def _wait(predicate, timeout: float = 20.0) -> bool:
 
 @pytest.fixture(scope="module")
 def gated(tmp_path_factory):
-    sinks = {kind: _Sink() for kind in ("tss1", "psxn", "json")}
+    sinks = {kind: UdpSink() for kind in ("tss1", "psxn", "json")}
     fast = {"reconnect_backoff_min_s": 0.05, "reconnect_backoff_max_s": 0.2,
             "connect_timeout_s": 0.5, "contamination_poll_s": 0.0}
     cfg = config_from_dict({

@@ -7,8 +7,6 @@ bound here, and checks the recording against the telegrams that left.
 from __future__ import annotations
 
 import json
-import socket
-import threading
 from collections import Counter
 
 import numpy as np
@@ -18,39 +16,13 @@ from lru_core.cli import main
 from lru_core.drivers.sick_lms5xx.protocol import FrameSplitter, parse_lmdscandata
 from lru_core.recording import RecordingReader
 from lru_core.telegrams import TSS1_LENGTH, decode_json_state, nmea_checksum, parse_tss1
-
-
-class _Sink:
-    """A UDP socket on 127.0.0.1 that collects datagrams in a thread."""
-
-    def __init__(self) -> None:
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.bind(("127.0.0.1", 0))
-        self.sock.settimeout(0.1)
-        self.port = self.sock.getsockname()[1]
-        self.data: list[bytes] = []
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, daemon=True)
-        self._thread.start()
-
-    def _run(self) -> None:
-        while not self._stop.is_set():
-            try:
-                self.data.append(self.sock.recv(65536))
-            except TimeoutError:
-                continue
-
-    def close(self) -> list[bytes]:
-        self._stop.set()
-        self._thread.join(2.0)
-        self.sock.close()
-        return self.data
+from tests.helpers.udp import UdpSink
 
 
 @pytest.fixture(scope="module")
 def live_run(tmp_path_factory):
     path = tmp_path_factory.mktemp("live") / "run.sqlite"
-    sinks = {kind: _Sink() for kind in ("tss1", "psxn", "json")}
+    sinks = {kind: UdpSink() for kind in ("tss1", "psxn", "json")}
     argv = ["run", "--simulate", "default", "--duration", "3", "--record", str(path), "--quiet"]
     for kind, sink in sinks.items():
         argv += ["--target", f"{kind}@127.0.0.1:{sink.port}"]
