@@ -49,5 +49,5 @@ def test_replay_control_on_a_replay_source(tmp_path):
             return [e for e in c.get(f"{API}/events").json()["events"] if e["kind"] == "replay"]
 
         # The real-time process logs each action; its events reach the store a moment later.
-        assert wait_for(lambda: len(replay_events()) >= 3, 10.0), replay_events()
+        wait_for(lambda: len(replay_events()) >= 3, 10.0, "the three replay events")
         assert {e["actor"] for e in replay_events()} == {"op"}
