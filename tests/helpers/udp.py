@@ -25,11 +25,14 @@ class UdpSink:
     def _run(self) -> None:
         while not self._stop.is_set():
             try:
-                self.data.append((time.monotonic(), self.sock.recv(65536)))
+                datagram = self.sock.recv(65536)
             except TimeoutError:
                 continue
             except OSError:
                 return
+            # Stamped after recv returns: a stamp taken before it (in the same expression)
+            # is when the wait began, up to one socket timeout before the datagram came.
+            self.data.append((time.monotonic(), datagram))
 
     def datagrams(self) -> list[bytes]:
         return [d for _, d in list(self.data)]
