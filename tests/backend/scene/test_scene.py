@@ -95,8 +95,12 @@ def test_thread_applies_submitted_frames(scene):
     for k in range(5):
         scene.listener("scene", make_frame(1.0 + k * 0.01))
         scene.listener("output", {"t": 1.0})  # other kinds are ignored
-    deadline = time.monotonic() + 3.0
-    while scene.frames_applied == 0 and time.monotonic() < deadline:
+    # The thread may take an early frame before the last one lands in its slot; it must
+    # end on the newest.
+    deadline = time.monotonic() + 5.0
+    while time.monotonic() < deadline and not (
+        scene.latest is not None and scene.latest.t == pytest.approx(1.04)
+    ):
         time.sleep(0.02)
     assert scene.frames_applied >= 1
     assert scene.latest is not None and scene.latest.t == pytest.approx(1.04)
