@@ -53,7 +53,12 @@ def test_bench_command_prints_both_ratios(capsys):
     for m in (laser, replay):
         ours, peer, ratio = map(float, m.groups())
         assert ours > 0 and peer > 0 and math.isfinite(ratio)
-        assert ratio == pytest.approx(ours / peer, rel=0.05, abs=0.01)
+        # The printed figures are rounded: the ratio must lie within what their last digits
+        # allow (a 2 s run has loop times of a few hundredths of a second).
+        half = [0.5 * 10.0 ** -len(g.partition(".")[2]) for g in m.groups()[:2]]
+        low = (ours - half[0]) / (peer + half[1])
+        high = (ours + half[0]) / max(peer - half[1], 1e-12)
+        assert low * 0.99 - 0.01 <= ratio <= high * 1.01 + 0.01, (ours, peer, ratio)
 
 
 def test_peer_ratios_divide_our_figures_by_the_peer_s():
