@@ -108,6 +108,7 @@ from .interface import (
     StatusTracker,
     UpdateReport,
     deg,
+    unusable_measurement,
 )
 from .state import (
     ACCEL_BIAS,
@@ -649,15 +650,10 @@ class Eskf(FilterBookkeeping):
 
     def _rejection_reason(self, m: PoseMeasurement) -> str | None:
         """Why ``m`` cannot be applied at all (see :attr:`UpdateReport.reason`), else None."""
-        if not self._initialised:
-            return "not_initialised"
-        ref_t = self._tracker.reference_t
-        if ref_t is None or m.t < ref_t - 1e-9:
-            return "no_reference"
-        if m.z.shape[0] == 0:
-            return "no_rows"
-        if not (np.isfinite(m.z).all() and np.isfinite(m.H).all() and np.isfinite(m.R).all()):
-            return "bad_value"
+        reason = unusable_measurement(m, initialised=self._initialised,
+                                      reference_t=self._tracker.reference_t)
+        if reason is not None:
+            return reason
         if m.t > self._t + self.cfg.max_extrapolation_s:
             return "future"
         if m.t < self._t - self.cfg.delay_buffer_s - 1e-9 or (

@@ -174,6 +174,22 @@ class ImuFrameAdapter:
         return R_WI @ self.R_BI.T
 
 
+def unusable_measurement(
+    m: PoseMeasurement, *, initialised: bool, reference_t: float | None
+) -> str | None:
+    """Why no filter can apply ``m`` at all (an :attr:`UpdateReport.reason`), else None: the
+    checks every filter makes before its own (timing) rules."""
+    if not initialised:
+        return "not_initialised"
+    if reference_t is None or m.t < reference_t - 1e-9:
+        return "no_reference"
+    if m.z.shape[0] == 0:
+        return "no_rows"
+    if not (np.isfinite(m.z).all() and np.isfinite(m.H).all() and np.isfinite(m.R).all()):
+        return "bad_value"
+    return None
+
+
 def translation_rows(measurement: PoseMeasurement) -> dict[int, int]:
     """``{PoseAxis: row}`` for rows that measure exactly one of x, y, z (unit Jacobian row)."""
     out: dict[int, int] = {}

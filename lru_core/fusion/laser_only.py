@@ -30,7 +30,10 @@ from numpy.typing import NDArray
 from ..config.fusion import FusionConfig
 from ..frames import wrap_angle
 from ..types import ImuSample, Pose, PoseAxis, PoseMeasurement, PoseStatus
-from .interface import FilterBookkeeping, FilterStats, LaserGate, StatusTracker, UpdateReport, deg
+from .interface import (
+    FilterBookkeeping, FilterStats, LaserGate, StatusTracker, UpdateReport, deg,
+    unusable_measurement,
+)
 from .state import LASER_ONLY_POSE, LASER_ONLY_STATE_SIZE, LaserOnlyIdx
 
 _PAIRS = ((LaserOnlyIdx.X, LaserOnlyIdx.VX), (LaserOnlyIdx.Y, LaserOnlyIdx.VY),
@@ -181,15 +184,10 @@ class LaserOnlyKf(FilterBookkeeping):
         return report
 
     def _rejection_reason(self, m: PoseMeasurement) -> str | None:
-        if not self._initialised:
-            return "not_initialised"
-        ref_t = self._tracker.reference_t
-        if ref_t is None or m.t < ref_t - 1e-9:
-            return "no_reference"
-        if m.z.shape[0] == 0:
-            return "no_rows"
-        if not (np.isfinite(m.z).all() and np.isfinite(m.H).all() and np.isfinite(m.R).all()):
-            return "bad_value"
+        reason = unusable_measurement(m, initialised=self._initialised,
+                                      reference_t=self._tracker.reference_t)
+        if reason is not None:
+            return reason
         if m.t < self._t - 1e-9:
             return "stale"
         return None
