@@ -78,12 +78,15 @@ def _token_command(args: argparse.Namespace, config) -> int:
         store.close()
 
 
-def _bind(host: str, port: int):
+def _bind(host: str, port: int, *, send_buffer_bytes: int):
     import socket
 
     family = socket.AF_INET6 if ":" in host else socket.AF_INET
     sock = socket.socket(family, socket.SOCK_STREAM)
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    # Accepted connections inherit it. Left to autotuning, the kernel would queue up to 4 MB
+    # for a stalled stream client (tens of seconds of stale frames) before its slot drops.
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, send_buffer_bytes)
     sock.bind((host.strip("[]"), port))
     sock.listen(128)
     sock.set_inheritable(True)
@@ -127,7 +130,8 @@ def run(args: argparse.Namespace) -> int:
     host = args.host or config.console.host
     port = config.console.port if args.port is None else args.port
     try:
-        sock = _bind(host, port)
+        sock = _bind(host, port,
+                     send_buffer_bytes=config.console.stream.send_buffer_kib * 1024)
     except OSError as err:
         print(f"lru console: cannot bind {host}:{port}: {err.strerror}", file=sys.stderr)
         return 2

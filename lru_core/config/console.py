@@ -80,6 +80,14 @@ class ConsoleStreamConfig(StrictModel):
     status_rate_hz: float = Field(
         1.0, gt=0.0, le=10.0, description="Rate of the status channel's frames, Hz."
     )
+    send_buffer_kib: int = Field(
+        128, ge=16, le=4096,
+        description=(
+            "Kernel send buffer of each connection, KiB (Linux doubles it). Bounds how far a "
+            "stalled stream client falls behind before its slot starts dropping frames: "
+            "the default, 256 KiB in effect, is under a second of poses and scans."
+        ),
+    )
 
 
 class ConsoleConfig(StrictModel):

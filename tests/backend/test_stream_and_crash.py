@@ -9,6 +9,7 @@ import asyncio
 import json
 import os
 import signal
+import socket
 import time
 
 import pytest
@@ -63,22 +64,35 @@ def test_bad_stream_parameters_close_with_a_reason(server, query, word):
     assert err.value.rcvd.code == 1008 and word in err.value.rcvd.reason
 
 
+def _stalled_socket(url: str) -> socket.socket:
+    """A TCP connection whose 4 KiB receive window fills after a frame or two, so the
+    server's send to it is soon stuck however large the machine's default buffers are."""
+    host, port = url.split("//", 1)[1].split("/", 1)[0].rsplit(":", 1)
+    sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)  # before connect: sets the window
+    sock.connect((host, int(port)))
+    return sock
+
+
 def test_a_slow_client_drops_frames_and_does_not_delay_the_others(server):
     srv, _ = server
-    # The slow client reads one frame a second with a tiny receive buffer.
-    slow = connect(srv.ws_url + "?channels=pose,scans", max_size=None, max_queue=1)
+    # The slow client takes one frame, then stops reading: its window fills and the
+    # server's send to it stays pending, so newer frames overwrite its slot.
+    slow = connect(srv.ws_url + "?channels=pose,scans", sock=_stalled_socket(srv.ws_url),
+                   max_size=None, max_queue=1, close_timeout=0.5)
     try:
         slow.recv(timeout=5.0)
+        dropped_before = srv.status()["stream"]["frames_dropped"]
         with connect(srv.ws_url) as fast:
             got = []
-            end = time.monotonic() + 3.0
-            while time.monotonic() < end:
+            deadline = time.monotonic() + 20.0
+            while time.monotonic() < deadline:
                 got.append(json.loads(fast.recv(timeout=2.0)))
-                if len(got) % 100 == 0:
-                    slow.recv(timeout=2.0)
-        assert len(got) >= 30  # it kept receiving all along
-        stream = srv.status()["stream"]
-        assert stream["frames_dropped"] > 0  # the slow one's slot was overwritten
+                if len(got) >= 100 and len(got) % 50 == 0 and \
+                        srv.status()["stream"]["frames_dropped"] > dropped_before:
+                    break
+        assert len(got) >= 100  # the fast one kept receiving all along
+        assert srv.status()["stream"]["frames_dropped"] > dropped_before
     finally:
         slow.close()
 
