@@ -3,11 +3,19 @@
 // Samples arrive at 100 Hz and go into ring buffers written twice (at i and i + N), so the
 // last `count` samples are always one contiguous subarray: no copy per frame. The charts
 // redraw once per animation frame when something new arrived, never per message.
+//
+// A stall is never drawn as data: a break (NaN in the ring, null for uPlot, whose spanGaps
+// is off) goes in wherever the pose time jumps by more than GAP_PERIODS expected periods (a
+// forward seek, an LRU that sent nothing), wherever the page itself saw the stream stop (a
+// reconnect, a paused replay: markGap()), and for every sample of an axis the output flags
+// as not measured.
 
 import { AXES } from "./axes.js";
 
 const WINDOW_S = 60;
 const CAPACITY = 8192; // > 60 s at 100 Hz, with room for a faster stream
+const GAP_PERIODS = 5; // a jump of more than 5 expected sample periods is a gap, not a line
+const GAP_MIN_S = 0.05; // ... and of at least this (the 100 Hz stream's jitter stays below)
 
 class Ring {
   constructor(n) {
@@ -41,6 +49,9 @@ export class StripCharts {
     this.series = Object.fromEntries(AXES.map((a) => [a.key, new Ring(CAPACITY)]));
     this.dirty = false;
     this.lastT = null;
+    this.period = null; // running estimate of the sample period, s
+    this.gapPending = false;
+    this.gaps = 0; // breaks put in so far (tests and the benchmark read it)
     this.plots = [];
     this.boxes = [];
     for (const axis of AXES) {
@@ -108,24 +119,55 @@ export class StripCharts {
     });
   }
 
-  /** One lru.state frame (SI + degrees) → display units. */
+  /** One lru.state frame (SI + degrees) → display units; an axis whose `axes[name].measured`
+   * is false is drawn as a gap, not as a confident line. */
   push(state) {
     const t = state.t;
     if (typeof t !== "number") return;
     if (this.lastT !== null && t < this.lastT - 1.0) this.clear(); // source restarted or seeked back
+    if (this.lastT !== null) {
+      const dt = t - this.lastT;
+      const jumped = this.period !== null && dt > Math.max(GAP_MIN_S, GAP_PERIODS * this.period);
+      if (this.gapPending || jumped) this.putGap((this.lastT + Math.max(t, this.lastT)) / 2);
+      else if (dt > 0) this.period = this.period === null ? dt : 0.95 * this.period + 0.05 * dt;
+    }
+    this.gapPending = false;
     this.t.push(t);
+    const axes = state.axes || {};
     for (const a of AXES) {
       const v = state[a.field];
-      this.series[a.key].push(typeof v === "number" ? v * a.scale : NaN);
+      const measured = !(axes[a.id] && axes[a.id].measured === false);
+      this.series[a.key].push(typeof v === "number" && measured ? v * a.scale : NaN);
     }
     this.lastT = t;
     this.dirty = true;
+  }
+
+  /** The stream stopped (socket closed, no frames for a while): the next sample starts a
+   * new line. */
+  markGap() {
+    if (this.lastT !== null) this.gapPending = true;
+  }
+
+  putGap(t) {
+    this.t.push(t);
+    for (const r of Object.values(this.series)) r.push(NaN);
+    this.gaps += 1;
   }
 
   clear() {
     this.t.clear();
     for (const r of Object.values(this.series)) r.clear();
     this.lastT = null;
+    this.period = null;
+    this.gapPending = false;
+  }
+
+  /** The data the chart of `axisId` was last given: [x, y] as plain arrays (null = gap). */
+  shown(axisId) {
+    const i = this.boxes.findIndex((b) => b.axis.id === axisId);
+    const d = i < 0 ? null : this.plots[i].data;
+    return d ? [Array.from(d[0]), Array.from(d[1])] : null;
   }
 
   /** Called from requestAnimationFrame: redraw only when new samples arrived. Each chart
@@ -150,28 +192,37 @@ function yRange(min, max, minSpan) {
   return [mid - half, mid + half];
 }
 
-/** [x, y] with at most 2·columns points: per column of the 60 s window its first-in-time
- * minimum and maximum, in time order. Short series are returned as they are. */
+/** [x, y] with at most 3·columns points: per column of the 60 s window its first-in-time
+ * minimum and maximum and its first gap (a non-finite y, given to uPlot as null), in time
+ * order. Short series come back whole, non-finite values as null. Plain arrays: a typed
+ * array cannot hold the nulls that break uPlot's line. */
 export function envelope(xs, ys, columns) {
   const n = xs.length;
-  if (n <= 2 * columns) return [xs, ys];
+  if (n <= 2 * columns) {
+    const oy = new Array(n);
+    for (let i = 0; i < n; i++) oy[i] = Number.isFinite(ys[i]) ? ys[i] : null;
+    return [xs, oy];
+  }
   const hi = xs[n - 1], lo = hi - WINDOW_S, w = (hi - lo) / columns;
-  const ox = new Float64Array(2 * columns), oy = new Float64Array(2 * columns);
-  let k = 0, i = 0;
+  const ox = [], oy = [];
+  const emit = (j) => { ox.push(xs[j]); oy.push(Number.isFinite(ys[j]) ? ys[j] : null); };
+  let i = 0;
   while (i < n && xs[i] < lo) i++;
   for (let c = 0; c < columns && i < n; c++) {
     const end = lo + (c + 1) * w;
-    let iMin = -1, iMax = -1;
+    let iMin = -1, iMax = -1, iGap = -1;
     for (; i < n && (xs[i] < end || c === columns - 1); i++) {
       const v = ys[i];
-      if (!Number.isFinite(v)) continue;
+      if (!Number.isFinite(v)) { if (iGap < 0) iGap = i; continue; }
       if (iMin < 0 || v < ys[iMin]) iMin = i;
       if (iMax < 0 || v > ys[iMax]) iMax = i;
     }
-    if (iMin < 0) continue;
-    const a = Math.min(iMin, iMax), b = Math.max(iMin, iMax);
-    ox[k] = xs[a]; oy[k++] = ys[a];
-    if (b !== a) { ox[k] = xs[b]; oy[k++] = ys[b]; }
+    const a = Math.min(iMin, iMax), b = Math.max(iMin, iMax); // a < 0: no finite sample
+    if (iGap >= 0 && (a < 0 || iGap < a)) emit(iGap);
+    if (a >= 0) emit(a);
+    if (iGap > a && iGap < b && a >= 0) emit(iGap);
+    if (b !== a) emit(b);
+    if (iGap > b && a >= 0) emit(iGap);
   }
-  return [ox.subarray(0, k), oy.subarray(0, k)];
+  return [ox, oy];
 }

@@ -45,19 +45,35 @@ for (const btn of document.querySelectorAll(".tabs button")) {
   });
 }
 
-// ---- readouts: sign convention on hover ----
-for (const a of AXES) {
+// ---- readouts: sign convention on hover, "not measured" where the output says so ----
+const readouts = AXES.map((a) => {
   const box = document.querySelector(`.readout[data-axis="${a.id}"]`);
   box.title = a.sign;
   box.setAttribute("data-testid", `readout-box-${a.id}`);
-}
+  return { a, box, value: document.getElementById(`readout-${a.id}`), text: null, measured: null };
+});
 
+// An axis no sensor measures lately (lru.state `axes[name].measured === false`: heave with no
+// horizontal structure in the vertical scan, z/roll/pitch in laser-only mode) carries a coast
+// or a default, not a measurement: it reads "not measured", greyed, never a confident number.
 function renderReadouts() {
   if (!latestPose) return;
-  for (const a of AXES) {
-    const v = latestPose[a.field];
-    document.getElementById(`readout-${a.id}`).textContent =
-      formatSigned(typeof v === "number" ? v * a.scale : NaN, a.digits);
+  const axes = latestPose.axes || {};
+  for (const r of readouts) {
+    const measured = !(axes[r.a.id] && axes[r.a.id].measured === false);
+    const v = latestPose[r.a.field];
+    const text = measured ? formatSigned(typeof v === "number" ? v * r.a.scale : NaN, r.a.digits) : "not measured";
+    if (text !== r.text) { r.value.textContent = text; r.text = text; } // no DOM write when unchanged
+    if (measured !== r.measured) {
+      r.measured = measured;
+      r.box.dataset.measured = String(measured);
+      r.box.classList.toggle("unmeasured", !measured);
+      r.box.title = measured ? r.a.sign
+        : `${r.a.name} is NOT MEASURED: no sensor constrains it lately, so the LRU outputs no value for it.\n${r.a.sign}`;
+      if (lastStatusWord !== null) {
+        log.local("axes", `${r.a.name} ${measured ? "measured again" : "not measured"}`, measured ? "info" : "warning");
+      }
+    }
   }
 }
 
@@ -113,6 +129,7 @@ function renderStatus() {
 
   recordings.setActive(s.recording === undefined ? recordings.active : s.recording);
   renderReplay(s);
+  renderBanner();
 }
 
 document.getElementById("gate-toggle").addEventListener("click", async () => {
@@ -185,6 +202,13 @@ async function loadScene() {
 
 // ---- stream ----
 const banner = document.getElementById("connection-banner");
+function renderBanner() {
+  if (banner.hidden) return;
+  const why = stream.why || "connection lost";
+  const paused = latestStatus && latestStatus.replay && latestStatus.replay.paused;
+  const text = why === "no data from the LRU" && paused ? "replay paused: no new data" : why;
+  if (banner.textContent !== text) banner.textContent = text;
+}
 const linkEl = document.getElementById("link");
 let wasOpen = false;
 const stream = new Stream({
@@ -201,8 +225,9 @@ const stream = new Stream({
   onEvent(ev) { log.add(ev); },
   onLive(live, why) {
     document.body.classList.toggle("stale", !live);
+    if (!live) charts.markGap(); // the next sample starts a new line: a stall is not data
     banner.hidden = live;
-    banner.textContent = why || "connection lost";
+    renderBanner();
   },
   onSocket(open, code) {
     if (!open && code === 1008) auth.refresh(); // refused upgrade: an expired login?

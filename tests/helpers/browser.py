@@ -49,7 +49,7 @@ class Console:
     """One console web process (and through it one real-time process) on 127.0.0.1."""
 
     def __init__(self, workdir: Path, *, source: list[str] | None = None,
-                 scene_rate_hz: float = 5.0) -> None:
+                 scene_rate_hz: float = 5.0, extra_config: str = "") -> None:
         self.workdir = workdir
         self.port = free_port()
         self.url = f"http://127.0.0.1:{self.port}"
@@ -65,6 +65,7 @@ class Console:
             "[console.scene]\n"
             "port = 0\n"
             f"rate_hz = {scene_rate_hz}\n"
+            + extra_config
         )
         self.proc: subprocess.Popen | None = None
         self.rt_pids: set[int] = set()

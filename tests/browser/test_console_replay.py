@@ -1,0 +1,121 @@
+"""The page on a replay of a real, laser-only SICK capture (LMS511, no IMU: x, y and yaw are
+measured, z, roll and pitch are not). Issue 9: the readouts of unmeasured axes say so instead
+of showing a number; the replay controls pause, seek and play; a stall (a paused replay) greys
+every value and shows as a gap in the strip charts, not as a line. Its own console."""
+
+from __future__ import annotations
+
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from tests.helpers.browser import LRU, Console, login, wait_until
+
+LMS511 = Path(__file__).resolve().parents[3] / "shared" / "data" / "sick" / "20210301_lms511.pcapng.json"
+
+# The capture is of a room, walls 0.9–1.5 m away: boxes and observability length for that
+# scene, as an operator would set them (as tests/regression/test_laser_only.py does).
+LAB = """
+[[pipeline.preprocess.boxes]]
+x_min_m = -5.0
+x_max_m = 5.0
+second_min_m = -5.0
+second_max_m = 5.0
+
+[pipeline.icp]
+observability_length_m = 1.5
+"""
+
+STALE_READOUTS = """() => {
+    const probe = document.createElement('span');
+    probe.style.color = getComputedStyle(document.documentElement).getPropertyValue('--stale').trim();
+    document.body.appendChild(probe);
+    const want = getComputedStyle(probe).color; probe.remove();
+    return ['x','y','z','roll','pitch','yaw'].every(
+        a => getComputedStyle(document.getElementById('readout-' + a)).color === want);
+}"""
+
+
+@pytest.fixture(scope="module")
+def console(tmp_path_factory):
+    if not LMS511.exists():
+        pytest.skip("../shared/data/sick not present")
+    work = tmp_path_factory.mktemp("replay-console")
+    rec = work / "lms511.sqlite"
+    subprocess.run([str(LRU), "import-capture", str(LMS511), "--out", str(rec)], check=True,
+                   capture_output=True, timeout=120)
+    c = Console(work, source=["--replay", str(rec), "--loop"], extra_config=LAB)
+    try:
+        c.start()
+        yield c
+    finally:
+        c.stop()
+
+
+def readout(page, axis: str) -> str:
+    return page.get_by_test_id(f"readout-{axis}").inner_text()
+
+
+def test_unmeasured_axes_read_not_measured(page_of):
+    page, probe = page_of()
+    page.wait_for_function("() => window.__lru && window.__lru.stream.live", timeout=60000)
+    # The reference settles within the first second of the 5.4 s capture; from then on the
+    # output flags z, roll and pitch (no IMU, one horizontal scanner).
+    page.wait_for_function(
+        "() => document.querySelector('[data-testid=readout-box-z]').dataset.measured === 'false'",
+        timeout=30000)
+    for axis in ("z", "roll", "pitch"):
+        box = page.get_by_test_id(f"readout-box-{axis}")
+        assert box.get_attribute("data-measured") == "false", axis
+        assert readout(page, axis) == "not measured", axis
+        assert "NOT MEASURED" in box.get_attribute("title")
+    measured = wait_until(lambda: all(
+        page.get_by_test_id(f"readout-box-{a}").get_attribute("data-measured") == "true"
+        and readout(page, a)[0] in "+−" for a in ("x", "y", "yaw")), 10.0)
+    assert measured, [readout(page, a) for a in ("x", "y", "yaw")]
+    # the unmeasured readout is drawn in the stale grey while the page is live
+    grey = page.evaluate("""() => {
+        const p = document.createElement('span');
+        p.style.color = getComputedStyle(document.documentElement).getPropertyValue('--stale').trim();
+        document.body.appendChild(p); const want = getComputedStyle(p).color; p.remove();
+        return [getComputedStyle(document.getElementById('readout-z')).color === want,
+                getComputedStyle(document.getElementById('readout-x')).color === want];
+    }""")
+    assert grey == [True, False], grey
+    # the heave chart gets no line for an unmeasured axis; the surge chart does
+    page.wait_for_function("() => window.__lru.charts.shown('x')[1].filter(v => v !== null).length > 5")
+    assert all(v is None for v in page.evaluate("window.__lru.charts.shown('z')[1]"))
+    probe.check()
+
+
+def test_paused_replay_greys_out_and_leaves_a_gap(page_of, console):
+    page, probe = page_of()
+    page.wait_for_function("() => window.__lru && window.__lru.stream.live", timeout=60000)
+    login(page, console.token)
+    page.get_by_test_id("tab-replay").click()
+    pause = page.get_by_test_id("replay-pause")
+    page.wait_for_function("() => !document.querySelector('[data-testid=replay-pause]').disabled")
+    page.wait_for_function("() => window.__lru.charts.shown('x')[1].filter(v => v !== null).length > 5")
+    gaps0 = page.evaluate("window.__lru.charts.gaps")
+    pause.click()
+    page.wait_for_function(
+        "() => { const b = document.querySelector('[data-testid=connection-banner]');"
+        " return !b.hidden && /replay paused/.test(b.innerText); }", timeout=10000)
+    assert page.evaluate(STALE_READOUTS), "values did not grey out while the replay is paused"
+    assert "paused" in page.get_by_test_id("replay-time").inner_text()
+    page.get_by_test_id("replay-play").click()
+    page.get_by_test_id("connection-banner").wait_for(state="hidden", timeout=10000)
+    # after the stall the surge chart's data holds a break (null) with samples on both sides
+    page.wait_for_function(f"() => window.__lru.charts.gaps > {gaps0}", timeout=10000)
+    page.wait_for_function("""() => {
+        const y = window.__lru.charts.shown('x')[1];
+        const k = y.lastIndexOf(null);
+        return k > 0 && y.slice(0, k).some(v => v !== null) && y.slice(k).some(v => v !== null);
+    }""", timeout=10000)
+    # a seek: the backend takes it and the time shown follows
+    seek = page.get_by_test_id("replay-seek")
+    seek.fill("4")
+    seek.dispatch_event("change")
+    assert page.get_by_test_id("replay-message").inner_text() == ""
+    probe.check()
