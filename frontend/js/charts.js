@@ -2,19 +2,23 @@
 //
 // Samples arrive at 100 Hz and go into ring buffers written twice (at i and i + N), so the
 // last `count` samples are always one contiguous subarray: no copy per frame. The charts
-// redraw once per animation frame when something new arrived, never per message.
+// redraw in an animation frame, never per message, and only once the new samples move the
+// trace by at least one pixel column (60 s over ~600 px: 0.1 s): a redraw for less draws
+// the same pixels, at six charts' cost.
 //
 // A stall is never drawn as data: a break (NaN in the ring, null for uPlot, whose spanGaps
 // is off) goes in wherever the pose time jumps by more than GAP_PERIODS expected periods (a
 // forward seek, an LRU that sent nothing), wherever the page itself saw the stream stop (a
-// reconnect, a paused replay: markGap()), and for every sample of an axis the output flags
-// as not measured.
+// reconnect, a paused replay, a reference reset after a seek or a loop: markGap()), for every
+// sample whose pose is INITIALISING or LOST, and for every sample of an axis the output
+// flags as not measured.
 
 import { AXES } from "./axes.js";
 
 const WINDOW_S = 60;
 const CAPACITY = 8192; // > 60 s at 100 Hz, with room for a faster stream
 const GAP_PERIODS = 5; // a jump of more than 5 expected sample periods is a gap, not a line
+const NO_MEASUREMENT = new Set(["INITIALISING", "LOST"]); // pose statuses drawn as a gap
 const GAP_MIN_S = 0.05; // ... and of at least this (the 100 Hz stream's jitter stays below)
 
 class Ring {
@@ -51,7 +55,11 @@ export class StripCharts {
     this.lastT = null;
     this.period = null; // running estimate of the sample period, s
     this.gapPending = false;
+    this.lastValid = true;
     this.gaps = 0; // breaks put in so far (tests and the benchmark read it)
+    this.gapTimes = []; // pose time of the last breaks, s
+    this.drawnT = null; // lastT at the last redraw; null: redraw at the next frame
+    this.redraws = 0;
     this.plots = [];
     this.boxes = [];
     for (const axis of AXES) {
@@ -133,10 +141,14 @@ export class StripCharts {
     }
     this.gapPending = false;
     this.t.push(t);
+    // No reference yet (after a start, a seek, a loop) or no valid measurement: nothing to draw.
+    const valid = !NO_MEASUREMENT.has(state.status);
+    if (!valid && this.lastValid) this.counted(t);
+    this.lastValid = valid;
     const axes = state.axes || {};
     for (const a of AXES) {
       const v = state[a.field];
-      const measured = !(axes[a.id] && axes[a.id].measured === false);
+      const measured = valid && !(axes[a.id] && axes[a.id].measured === false);
       this.series[a.key].push(typeof v === "number" && measured ? v * a.scale : NaN);
     }
     this.lastT = t;
@@ -152,7 +164,14 @@ export class StripCharts {
   putGap(t) {
     this.t.push(t);
     for (const r of Object.values(this.series)) r.push(NaN);
+    this.counted(t);
+  }
+
+  counted(t) {
+    this.drawnT = null;
     this.gaps += 1;
+    this.gapTimes.push(t);
+    if (this.gapTimes.length > 32) this.gapTimes.shift();
   }
 
   clear() {
@@ -161,6 +180,7 @@ export class StripCharts {
     this.lastT = null;
     this.period = null;
     this.gapPending = false;
+    this.drawnT = null;
   }
 
   /** The data the chart of `axisId` was last given: [x, y] as plain arrays (null = gap). */
@@ -170,12 +190,17 @@ export class StripCharts {
     return d ? [Array.from(d[0]), Array.from(d[1])] : null;
   }
 
-  /** Called from requestAnimationFrame: redraw only when new samples arrived. Each chart
-   * gets a min/max envelope of at most two points per pixel column (6,000 samples over 60 s
-   * would be ~15 per column): the same picture, a fraction of the drawing work. */
+  /** Called from requestAnimationFrame: redraw only when the new samples move the trace by
+   * a pixel column or more (or after a gap or a clear). Each chart gets a min/max envelope of
+   * at most two points per pixel column (6,000 samples over 60 s would be ~15 per column):
+   * the same picture, a fraction of the drawing work. */
   draw() {
-    if (!this.dirty) return false;
+    if (!this.dirty || !this.plots.length) return false;
+    const columns = Math.max(50, Math.floor(this.plots[0].bbox.width / devicePixelRatio));
+    if (this.drawnT !== null && this.lastT - this.drawnT < WINDOW_S / columns) return false;
     this.dirty = false;
+    this.drawnT = this.lastT;
+    this.redraws += 1;
     const xs = this.t.view();
     this.plots.forEach((p, i) => {
       const ys = this.series[this.boxes[i].axis.key].view();

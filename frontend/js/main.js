@@ -222,7 +222,12 @@ const stream = new Stream({
     renderStatus();
     if (status.boxes) boxes.setSaved(normaliseBoxes(status.boxes));
   },
-  onEvent(ev) { log.add(ev); },
+  onEvent(ev) {
+    log.add(ev);
+    // A reference reset (a replay's seek or loop, an operator's re-reference): the motion
+    // jumps there, and the charts must not draw a line across it.
+    if (ev.kind === "reference") charts.markGap();
+  },
   onLive(live, why) {
     document.body.classList.toggle("stale", !live);
     if (!live) charts.markGap(); // the next sample starts a new line: a stall is not data
@@ -262,12 +267,17 @@ function renderStats() {
   const fmt = (v, d) => (v === null || v === undefined ? "—" : v.toFixed(d));
   const body = document.getElementById("stats-body");
   body.innerHTML = "";
+  const axes = (latestPose && latestPose.axes) || {};
   for (const a of AXES) {
     const r = sum[a.key];
     const tr = document.createElement("tr");
     tr.setAttribute("data-testid", `stats-${a.id}`);
-    const cells = [`${a.name} (${a.unit})`, fmt(r.fourSigma, a.digits), fmt(r.max1, a.digits), fmt(r.max10, a.digits), fmt(r.max30, a.digits),
-      r.period === null ? "—" : `${r.period.toFixed(1)} s`];
+    const measured = !(axes[a.id] && axes[a.id].measured === false);
+    tr.dataset.measured = String(measured);
+    const cells = measured
+      ? [`${a.name} (${a.unit})`, fmt(r.fourSigma, a.digits), fmt(r.max1, a.digits), fmt(r.max10, a.digits), fmt(r.max30, a.digits),
+        r.period === null ? "—" : `${r.period.toFixed(1)} s`]
+      : [`${a.name} (${a.unit})`, "not measured", "", "", "", ""];
     cells.forEach((c, i) => {
       const td = document.createElement("td");
       td.textContent = c;

@@ -115,17 +115,21 @@ export function dominantPeriod(xs, dt) {
   let mean = 0;
   for (let i = 0; i < n; i++) mean += y[i];
   mean /= n;
+  const v = new Float64Array(n); // Hann-windowed, mean removed: once, not per frequency
+  for (let i = 0; i < n; i++) v[i] = (y[i] - mean) * (0.5 - 0.5 * Math.cos((2 * Math.PI * i) / (n - 1)));
   const d = step * dt;
   const fMin = 1 / 40, fMax = 1 / 2;
   let bestP = 0, bestF = null, total = 0, bins = 0;
   for (let f = fMin; f <= fMax; f += 1 / (n * d * 2)) {
-    let re = 0, im = 0;
+    // e^{-iφk} by rotation (c, s) ← (c, s)·(cos Δ, sin Δ): two trig calls per frequency
+    const dc = Math.cos(2 * Math.PI * f * d), ds = Math.sin(2 * Math.PI * f * d);
+    let re = 0, im = 0, c = 1, sn = 0;
     for (let i = 0; i < n; i++) {
-      const w = 0.5 - 0.5 * Math.cos((2 * Math.PI * i) / (n - 1));
-      const v = (y[i] - mean) * w;
-      const ph = 2 * Math.PI * f * i * d;
-      re += v * Math.cos(ph);
-      im -= v * Math.sin(ph);
+      re += v[i] * c;
+      im -= v[i] * sn;
+      const c2 = c * dc - sn * ds;
+      sn = sn * dc + c * ds;
+      c = c2;
     }
     const p = re * re + im * im;
     total += p; bins += 1;

@@ -86,6 +86,12 @@ def test_unmeasured_axes_read_not_measured(page_of):
     # the heave chart gets no line for an unmeasured axis; the surge chart does
     page.wait_for_function("() => window.__lru.charts.shown('x')[1].filter(v => v !== null).length > 5")
     assert all(v is None for v in page.evaluate("window.__lru.charts.shown('z')[1]"))
+    # and the motion statistics give no figures for it
+    page.wait_for_function(
+        "() => document.querySelector('[data-testid=stats-z]').dataset.measured === 'false'",
+        timeout=10000)
+    assert "not measured" in page.get_by_test_id("stats-z").inner_text()
+    assert page.get_by_test_id("stats-x").get_attribute("data-measured") == "true"
     probe.check()
 
 
@@ -97,25 +103,33 @@ def test_paused_replay_greys_out_and_leaves_a_gap(page_of, console):
     pause = page.get_by_test_id("replay-pause")
     page.wait_for_function("() => !document.querySelector('[data-testid=replay-pause]').disabled")
     page.wait_for_function("() => window.__lru.charts.shown('x')[1].filter(v => v !== null).length > 5")
-    gaps0 = page.evaluate("window.__lru.charts.gaps")
     pause.click()
     page.wait_for_function(
         "() => { const b = document.querySelector('[data-testid=connection-banner]');"
         " return !b.hidden && /replay paused/.test(b.innerText); }", timeout=10000)
     assert page.evaluate(STALE_READOUTS), "values did not grey out while the replay is paused"
     assert "paused" in page.get_by_test_id("replay-time").inner_text()
+    t_pause = page.evaluate("window.__lru.charts.lastT")
     page.get_by_test_id("replay-play").click()
     page.get_by_test_id("connection-banner").wait_for(state="hidden", timeout=10000)
-    # after the stall the surge chart's data holds a break (null) with samples on both sides
-    page.wait_for_function(f"() => window.__lru.charts.gaps > {gaps0}", timeout=10000)
-    page.wait_for_function("""() => {
-        const y = window.__lru.charts.shown('x')[1];
-        const k = y.lastIndexOf(null);
+    # After the stall the surge chart's data holds a break (null) where the pause was, with
+    # samples on both sides. (Replay time runs on across a pause: only the page saw the stall.)
+    page.wait_for_function("""(tp) => {
+        const [x, y] = window.__lru.charts.shown('x');
+        const k = y.findIndex((v, i) => v === null && Math.abs(x[i] - tp) < 0.1);
         return k > 0 && y.slice(0, k).some(v => v !== null) && y.slice(k).some(v => v !== null);
-    }""", timeout=10000)
-    # a seek: the backend takes it and the time shown follows
+    }""", arg=t_pause, timeout=10000)
+    # A seek: replay time continues without a jump, but the motion jumps and the reference is
+    # reset (an event, then INITIALISING poses): that is a break in the line too.
+    t_seek = page.evaluate("window.__lru.charts.lastT")
     seek = page.get_by_test_id("replay-seek")
     seek.fill("4")
     seek.dispatch_event("change")
+    page.wait_for_function(
+        "() => /replay seek/.test(document.querySelector('[data-testid=event-log]').innerText)",
+        timeout=10000)
+    page.wait_for_function(
+        "(ts) => window.__lru.charts.gapTimes.some(g => g >= ts && g < ts + 1.0)", arg=t_seek,
+        timeout=10000)
     assert page.get_by_test_id("replay-message").inner_text() == ""
     probe.check()

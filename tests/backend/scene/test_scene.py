@@ -4,6 +4,7 @@ a gizmo drag writes the moved box through the callback, refusals come back as me
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from types import SimpleNamespace
 
@@ -182,3 +183,38 @@ def test_refusal_sentences_name_the_field():
         "boxes of horizontal not applied: busy")
     err = HTTPException(422, [{"loc": ["body", "boxes", 0, "x_min_m"], "msg": "too small"}])
     assert _refusal(err) == "boxes.0.x_min_m: too small"
+
+
+def test_scanners_differ_in_colour_and_landmark_inliers_are_brightest(scene):
+    frame = make_frame(1.0)
+    horizontal = frame.scanners["horizontal"]
+    vertical = dataclasses.replace(horizontal, scanner="vertical")
+    scene.apply(dataclasses.replace(frame, scanners={"horizontal": horizontal,
+                                                     "vertical": vertical}))
+    h, v = scene._scanners["horizontal"], scene._scanners["vertical"]
+    assert h.colour != v.colour
+    for nodes in (h, v):
+        # dropped hidden: the first 40 shown are kept (dim) then landmark inliers (bright)
+        brightness = nodes.points.colors.astype(int).sum(axis=1)
+        landmark, other = brightness[-10:], brightness[:-10]
+        assert landmark.min() > other.max(), nodes.name
+        np.testing.assert_array_equal(nodes.points.colors[-1], nodes.colour)
+    # the fitted lines and arcs are drawn in the scanner's colour, the map apart
+    assert h.lines.visible and h.arcs.visible and scene._map_lines.visible
+
+
+def test_trail_holds_the_last_10_s_of_the_origin(scene):
+    for k in range(150):  # 15 s at 10 Hz, moving 1 cm per step
+        scene.apply(make_frame(k * 0.1, x=0.01 * k))
+    segs = np.asarray(scene._trail_node.points)
+    xs = segs[:, :, 0].ravel()
+    assert xs.max() == pytest.approx(1.49, abs=1e-5)
+    assert xs.min() == pytest.approx(0.01 * 49, abs=0.015)  # from t = 4.9..5 s on, not 0
+
+
+def test_scene_rate_is_bounded_by_config():
+    from pydantic import ValidationError
+
+    assert ConsoleSceneConfig().rate_hz == 10.0
+    with pytest.raises(ValidationError, match="rate_hz"):
+        ConsoleSceneConfig(rate_hz=30.0)
