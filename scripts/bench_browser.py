@@ -6,7 +6,8 @@
 Starts one console on the simulator (127.0.0.1) and, one after the other in the same
 chromium, opens each page of ``--pages``: ``scene`` the page as an operator gets it (3-D view,
 the default night palette), ``scene-day`` the same in the day palette (no dimming filter on
-the 3-D view), ``no-scene`` without the 3-D view (``?scene=0``), ``peer`` an empty page with
+the 3-D view), ``scene-adaptive`` with viser's own adaptive resolution (the page fixes it at
+the screen's pixel ratio), ``no-scene`` without the 3-D view (``?scene=0``), ``peer`` an empty page with
 only a rAF loop (what this chromium does on this machine at all). For each it lets the page
 settle, records ``requestAnimationFrame`` intervals for ``--seconds`` and prints p50/p95/p99,
 the stream frames received and the strip-chart redraws, beside the bar (p95 <= 50 ms) and the
@@ -40,6 +41,7 @@ requestAnimationFrame(f);
 PAGES = {
     "scene": ("/", "night"),
     "scene-day": ("/", "day"),
+    "scene-adaptive": ("/?scene_dpr=auto", "night"),
     "no-scene": ("/?scene=0", "night"),
     "peer": (None, None),
 }
@@ -102,7 +104,7 @@ def main() -> int:
         ratio = f", p95 {r['p95'] / peer['p95']:.2f}x the peer's" if peer and peer is not r else ""
         extra = (f"; {r['stream']} stream frames ({r['stream'] / args.seconds:.0f}/s), "
                  f"{r['redraws']} chart redraws" if r["page"] != "peer" else "")
-        print(f"{r['page']:>9}: rAF p50 {r['p50']:.1f} ms, p95 {r['p95']:.1f} ms, "
+        print(f"{r['page']:>14}: rAF p50 {r['p50']:.1f} ms, p95 {r['p95']:.1f} ms, "
               f"p99 {r['p99']:.1f} ms over {r['frames']} frames{extra}{ratio} "
               f"(load average {r['load']:.1f})")
     first = results[0]

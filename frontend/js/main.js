@@ -180,7 +180,17 @@ document.getElementById("replay-seek").addEventListener("change", (e) => replay(
 
 // ---- 3-D view ----
 // ?scene=0 leaves the 3-D view out (a slow laptop without a GPU, or tests that do not look at it).
-const sceneWanted = new URLSearchParams(location.search).get("scene") !== "0";
+const pageParams = new URLSearchParams(location.search);
+const sceneWanted = pageParams.get("scene") !== "0";
+// viser's client adapts its canvas resolution to its frame rate; on a slow machine it flips
+// between two resolutions, and each flip reallocates the canvas and its render targets (a
+// profile under load showed the resizes among its top costs). The view is fixed at the
+// screen's pixel ratio unless ?scene_dpr= says otherwise ("auto": viser's adaptive one).
+const sceneDpr = pageParams.get("scene_dpr") || String(window.devicePixelRatio || 1);
+function sceneUrl(port) {
+  const q = sceneDpr === "auto" ? "" : `?fixedDpr=${encodeURIComponent(sceneDpr)}`;
+  return `${location.protocol}//${location.hostname}:${port}/${q}`;
+}
 async function loadScene() {
   const frame = document.getElementById("scene-frame");
   const note = document.getElementById("scene-note");
@@ -192,7 +202,7 @@ async function loadScene() {
     note.hidden = true;
     if (port !== viserPort) {
       viserPort = port;
-      frame.src = `${location.protocol}//${location.hostname}:${port}/`;
+      frame.src = sceneUrl(port);
     }
   } catch (e) {
     note.hidden = false;
