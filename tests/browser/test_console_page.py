@@ -95,13 +95,28 @@ def test_readouts_change_and_strip_charts_draw(page_of):
     shot0 = chart_pixels(page, "z")
     changed = wait_until(lambda: read() != first, 2.0)
     assert changed, f"readouts did not change in 2 s: {first}"
-    # the heave readout is a signed number in cm
-    assert read()[2][0] in "+−" and float(read()[2][1:]) >= 0
+    # the heave readout is a signed number in cm, or says it is not measured when the output
+    # flags it (a loaded machine can starve the vertical scanner's matching)
+    heave = read()[2]
+    if page.get_by_test_id("readout-box-z").get_attribute("data-measured") == "false":
+        assert heave == "not measured"
+    else:
+        assert heave[0] in "+−" and float(heave[1:]) >= 0, heave
     assert wait_until(lambda: chart_pixels(page, "z")["sum"] != shot0["sum"], 5.0), (
         "heave chart did not redraw")
     assert chart_pixels(page, "z")["std"] > 2.0, "heave chart is blank"
     hover = page.locator(".readout[data-axis=pitch]").get_attribute("title")
     assert "bow" in hover and "DOWN" in hover  # the sign convention on hover
+    # the status bar: each sensor of /status with its rate (and latency) and down flag, the
+    # output gate and the link, as the backend has them
+    st = api(page, "GET", "/status")["body"]
+    for name, sensor in st["sensors"].items():
+        shown = page.get_by_test_id(f"sensor-{name}")
+        assert shown.count() == 1, name
+        assert ("DOWN" in shown.inner_text()) == bool(sensor["down"]), name
+        assert "Hz" in shown.inner_text() and "latency p50" in shown.get_attribute("title")
+    assert page.get_by_test_id("gate-state").inner_text() in ("ON", "OFF")
+    assert page.get_by_test_id("link").get_attribute("data-state") == "open"
     probe.check()
 
 
@@ -141,7 +156,14 @@ def test_recording_start_stop_download_and_replay(page_of, console, tmp_path):
     page.wait_for_function(
         "() => /recording/.test(document.querySelector('[data-testid=recordings-list]').innerText)",
         timeout=20000)
-    time.sleep(3.0)
+    # elapsed time and size of the running recording, counting up
+    elapsed = page.get_by_test_id("record-elapsed")
+    page.wait_for_function(
+        "() => /\\d\\d:\\d\\d/.test(document.querySelector('[data-testid=record-elapsed]').innerText)"
+        " && /\\d (B|kB|MB)/.test(document.querySelector('[data-testid=record-size]').innerText)",
+        timeout=20000)
+    first = elapsed.inner_text()
+    assert wait_until(lambda: elapsed.inner_text() != first, 5.0), first
     page.get_by_test_id("record-stop").click()
     page.wait_for_function(
         "() => /complete/.test(document.querySelector('[data-testid=recordings-list]').innerText)",
@@ -317,4 +339,34 @@ def test_frame_time_is_measured(page_of):
     print(f"\nrAF frame time over 3 s: p50 {np.percentile(ft, 50):.1f} ms, "
           f"p95 {np.percentile(ft, 95):.1f} ms, {ft.size} frames; {frames} stream frames",
           file=sys.stderr)
+    probe.check()
+
+
+def test_layout_fits_1280x800_and_1920x1080(page_of):
+    """Everything an operator reads or clicks is on screen, without scrolling, at both sizes;
+    the readouts stay big (legible from 2 m: >= 40 px glyphs)."""
+    page, probe = page_of()
+    wait_live(page)
+    for w, h in ((1280, 800), (1920, 1080)):
+        page.set_viewport_size({"width": w, "height": h})
+        page.wait_for_function(f"() => innerWidth === {w} && innerHeight === {h}")
+        got = page.evaluate("""() => {
+            const ids = ['status', 'sensors', 'gate-state', 'link', 'login', 'palette',
+                         'readout-box-x', 'readout-box-y', 'readout-box-z', 'readout-box-roll',
+                         'readout-box-pitch', 'readout-box-yaw', 'scene-frame', 'charts',
+                         'chart-x', 'chart-yaw', 'stats', 'tab-boxes', 'tab-recordings',
+                         'tab-events'];
+            const off = [];
+            for (const id of ids) {
+                const r = document.querySelector(`[data-testid=${id}]`).getBoundingClientRect();
+                if (r.width < 10 || r.height < 10 || r.left < 0 || r.top < 0
+                    || r.right > innerWidth + 0.5 || r.bottom > innerHeight + 0.5) off.push(id);
+            }
+            const de = document.documentElement;
+            return {off, scroll: [de.scrollWidth - innerWidth, de.scrollHeight - innerHeight],
+                    font: parseFloat(getComputedStyle(document.getElementById('readout-z')).fontSize)};
+        }""")
+        assert got["off"] == [], (w, h, got)
+        assert got["scroll"][0] <= 0 and got["scroll"][1] <= 0, (w, h, got)
+        assert got["font"] >= 40, (w, h, got)
     probe.check()
