@@ -64,6 +64,10 @@ function renderReadouts() {
     const v = latestPose[r.a.field];
     const text = measured ? formatSigned(typeof v === "number" ? v * r.a.scale : NaN, r.a.digits) : "not measured";
     if (text !== r.text) { r.value.textContent = text; r.text = text; } // no DOM write when unchanged
+    // The axis's own status (the pose's, at best DEGRADED where unmeasured): LOST and
+    // INITIALISING numbers are drawn grey, not as a measurement.
+    const st = (axes[r.a.id] && axes[r.a.id].status) || latestPose.status || "UNKNOWN";
+    if (r.box.dataset.axisStatus !== st) r.box.dataset.axisStatus = st;
     if (measured !== r.measured) {
       r.measured = measured;
       r.box.dataset.measured = String(measured);

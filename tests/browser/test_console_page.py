@@ -97,8 +97,10 @@ def test_readouts_change_and_strip_charts_draw(page_of):
     assert changed, f"readouts did not change in 2 s: {first}"
     # the heave readout is a signed number in cm, or says it is not measured when the output
     # flags it (a loaded machine can starve the vertical scanner's matching)
-    heave = read()[2]
-    if page.get_by_test_id("readout-box-z").get_attribute("data-measured") == "false":
+    heave, measured = page.evaluate(
+        "() => [document.getElementById('readout-z').innerText,"
+        " document.querySelector('[data-testid=readout-box-z]').dataset.measured]")
+    if measured == "false":
         assert heave == "not measured"
     else:
         assert heave[0] in "+−" and float(heave[1:]) >= 0, heave

@@ -74,15 +74,16 @@ def test_unmeasured_axes_read_not_measured(page_of):
         page.get_by_test_id(f"readout-box-{a}").get_attribute("data-measured") == "true"
         and readout(page, a)[0] in "+−" for a in ("x", "y", "yaw")), 10.0)
     assert measured, [readout(page, a) for a in ("x", "y", "yaw")]
-    # the unmeasured readout is drawn in the stale grey while the page is live
-    grey = page.evaluate("""() => {
+    # the unmeasured readout is drawn in the stale grey while the page is live; a measured
+    # one is not (except while its status is INITIALISING, after each loop of the capture)
+    page.wait_for_function("""() => {
         const p = document.createElement('span');
         p.style.color = getComputedStyle(document.documentElement).getPropertyValue('--stale').trim();
         document.body.appendChild(p); const want = getComputedStyle(p).color; p.remove();
-        return [getComputedStyle(document.getElementById('readout-z')).color === want,
-                getComputedStyle(document.getElementById('readout-x')).color === want];
-    }""")
-    assert grey == [True, False], grey
+        const grey = (a) => getComputedStyle(document.getElementById('readout-' + a)).color === want;
+        const x = document.querySelector('[data-testid=readout-box-x]').dataset;
+        return window.__lru.stream.live && grey('z') && x.axisStatus === 'OK' && !grey('x');
+    }""", timeout=15000)
     # the heave chart gets no line for an unmeasured axis; the surge chart does
     page.wait_for_function("() => window.__lru.charts.shown('x')[1].filter(v => v !== null).length > 5")
     assert all(v is None for v in page.evaluate("window.__lru.charts.shown('z')[1]"))
