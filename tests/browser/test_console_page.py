@@ -242,9 +242,10 @@ def test_blanking_box_drawn_in_the_editor_drops_points(page_of, console):
     page.get_by_test_id("tab-events").click()
     page.wait_for_function(f"() => {box_events} > {n_events}", timeout=20000)
     assert scanner in page.locator("[data-testid=event-log] li[data-kind=boxes]").first.inner_text()
-    # the status bar shows the counts too
-    shown = page.get_by_test_id(f"points-{scanner}").get_attribute("data-dropped")
-    assert int(shown) > dropped0
+    # the status bar shows the counts too (at the status channel's rate: wait for a frame)
+    shown = page.get_by_test_id(f"points-{scanner}")
+    assert wait_until(lambda: int(shown.get_attribute("data-dropped")) > dropped0, 10.0), (
+        shown.get_attribute("data-dropped"), dropped0)
     # a refused value shows the backend's message next to its field
     page.get_by_test_id("tab-boxes").click()
     page.get_by_test_id(f"box-{n_before}-x_min_m").fill("95")
