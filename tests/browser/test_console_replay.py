@@ -12,7 +12,8 @@ import pytest
 
 from tests.helpers.browser import LRU, Console, login, wait_until
 
-LMS511 = Path(__file__).resolve().parents[3] / "shared" / "data" / "sick" / "20210301_lms511.pcapng.json"
+SICK = Path(__file__).resolve().parents[3] / "shared" / "data" / "sick"
+LMS511 = SICK / "20210301_lms511.pcapng.json"
 
 # The capture is of a room, walls 0.9–1.5 m away: boxes and observability length for that
 # scene, as an operator would set them (as tests/regression/test_laser_only.py does).
@@ -85,7 +86,8 @@ def test_unmeasured_axes_read_not_measured(page_of):
         return window.__lru.stream.live && grey('z') && x.axisStatus === 'OK' && !grey('x');
     }""", timeout=15000)
     # the heave chart gets no line for an unmeasured axis; the surge chart does
-    page.wait_for_function("() => window.__lru.charts.shown('x')[1].filter(v => v !== null).length > 5")
+    page.wait_for_function(
+        "() => window.__lru.charts.shown('x')[1].filter(v => v !== null).length > 5")
     assert all(v is None for v in page.evaluate("window.__lru.charts.shown('z')[1]"))
     # and the motion statistics give no figures for it
     page.wait_for_function(
@@ -103,7 +105,8 @@ def test_paused_replay_greys_out_and_leaves_a_gap(page_of, console):
     page.get_by_test_id("tab-replay").click()
     pause = page.get_by_test_id("replay-pause")
     page.wait_for_function("() => !document.querySelector('[data-testid=replay-pause]').disabled")
-    page.wait_for_function("() => window.__lru.charts.shown('x')[1].filter(v => v !== null).length > 5")
+    page.wait_for_function(
+        "() => window.__lru.charts.shown('x')[1].filter(v => v !== null).length > 5")
     pause.click()
     page.wait_for_function(
         "() => { const b = document.querySelector('[data-testid=connection-banner]');"
