@@ -11,9 +11,9 @@ at the screen's pixel ratio), ``no-scene`` without the 3-D view (``?scene=0``), 
 empty page with only a rAF loop (what this chromium does on this machine at all). For each
 it lets the page settle, records ``requestAnimationFrame`` intervals for ``--seconds`` and
 prints p50/p95/p99, the stream frames received and the strip-chart redraws, beside the bar
-(p95 <= 50 ms) and the ratio to the peer. Exit status 1 when the first page misses the bar. WebGL runs on SwiftShader
-here (no GPU), which costs CPU: on a loaded machine the figure says more about the machine than
-the page, so note the load with it.
+(p95 <= 50 ms) and the ratio to the peer. Exit status 1 when the first page misses the bar.
+WebGL runs on SwiftShader here (no GPU), which costs CPU: on a loaded machine the figure says
+more about the machine than the page, so note the load with it.
 """
 
 from __future__ import annotations
