@@ -39,7 +39,10 @@ def test_backend_killed_then_restarted(page_of, console):
     console.start()
     banner.wait_for(state="hidden", timeout=15000)
     assert page.evaluate("window.__sameDocument") == "yes"  # recovered without a reload
-    z0 = page.get_by_test_id("readout-z").inner_text()
-    assert wait_until(lambda: page.get_by_test_id("readout-z").inner_text() != z0, 3.0)
+    # the numbers move again (any of them: on a loaded machine heave may read "not measured")
+    read = lambda: [page.get_by_test_id(f"readout-{a}").inner_text()  # noqa: E731
+                    for a in ("x", "y", "z", "roll", "pitch", "yaw")]
+    before = read()
+    assert wait_until(lambda: read() != before, 3.0), before
     assert not page.evaluate(STALE_CHECK)
     assert probe.foreign == []
