@@ -57,7 +57,7 @@ export class StripCharts {
     this.gapPending = false;
     this.lastValid = true;
     this.gaps = 0; // breaks put in so far (tests and the benchmark read it)
-    this.gapTimes = []; // pose time of the last breaks, s
+    this.gapTimes = []; // the last breaks: {t (pose time, s), why}
     this.drawnT = null; // lastT at the last redraw; null: redraw at the next frame
     this.redraws = 0;
     this.plots = [];
@@ -136,14 +136,16 @@ export class StripCharts {
     if (this.lastT !== null) {
       const dt = t - this.lastT;
       const jumped = this.period !== null && dt > Math.max(GAP_MIN_S, GAP_PERIODS * this.period);
-      if (this.gapPending || jumped) this.putGap((this.lastT + Math.max(t, this.lastT)) / 2);
+      if (this.gapPending || jumped) {
+        this.putGap((this.lastT + Math.max(t, this.lastT)) / 2, this.gapPending || "time jump");
+      }
       else if (dt > 0) this.period = this.period === null ? dt : 0.95 * this.period + 0.05 * dt;
     }
     this.gapPending = false;
     this.t.push(t);
     // No reference yet (after a start, a seek, a loop) or no valid measurement: nothing to draw.
     const valid = !NO_MEASUREMENT.has(state.status);
-    if (!valid && this.lastValid) this.counted(t);
+    if (!valid && this.lastValid) this.counted(t, state.status);
     this.lastValid = valid;
     const axes = state.axes || {};
     for (const a of AXES) {
@@ -157,20 +159,20 @@ export class StripCharts {
 
   /** The stream stopped (socket closed, no frames for a while): the next sample starts a
    * new line. */
-  markGap() {
-    if (this.lastT !== null) this.gapPending = true;
+  markGap(why = "stall") {
+    if (this.lastT !== null && !this.gapPending) this.gapPending = why;
   }
 
-  putGap(t) {
+  putGap(t, why) {
     this.t.push(t);
     for (const r of Object.values(this.series)) r.push(NaN);
-    this.counted(t);
+    this.counted(t, why);
   }
 
-  counted(t) {
+  counted(t, why) {
     this.drawnT = null;
     this.gaps += 1;
-    this.gapTimes.push(t);
+    this.gapTimes.push({ t, why });
     if (this.gapTimes.length > 32) this.gapTimes.shift();
   }
 

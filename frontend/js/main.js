@@ -240,7 +240,7 @@ const stream = new Stream({
     log.add(ev);
     // A reference reset (a replay's seek or loop, an operator's re-reference): the motion
     // jumps there, and the charts must not draw a line across it.
-    if (ev.kind === "reference") charts.markGap();
+    if (ev.kind === "reference") charts.markGap("reference reset");
   },
   onLive(live, why) {
     document.body.classList.toggle("stale", !live);

@@ -123,6 +123,11 @@ def test_paused_replay_greys_out_and_leaves_a_gap(page_of, console):
         const k = y.findIndex((v, i) => v === null && Math.abs(x[i] - tp) < 0.1);
         return k > 0 && y.slice(0, k).some(v => v !== null) && y.slice(k).some(v => v !== null);
     }""", arg=t_pause, timeout=10000)
+    # ... put there because the page saw the stream stop (whatever the poses after it say)
+    assert page.evaluate(
+        "(tp) => window.__lru.charts.gapTimes.some("
+        "    g => g.why === 'stall' && Math.abs(g.t - tp) < 0.1)",
+        t_pause), page.evaluate("window.__lru.charts.gapTimes")
     # A seek: replay time continues without a jump, but the motion jumps and the reference is
     # reset (an event, then INITIALISING poses): that is a break in the line too.
     t_seek = page.evaluate("window.__lru.charts.lastT")
@@ -133,7 +138,7 @@ def test_paused_replay_greys_out_and_leaves_a_gap(page_of, console):
         "() => /replay seek/.test(document.querySelector('[data-testid=event-log]').innerText)",
         timeout=10000)
     page.wait_for_function(
-        "(ts) => window.__lru.charts.gapTimes.some(g => g >= ts && g < ts + 1.0)", arg=t_seek,
-        timeout=10000)
+        "(ts) => window.__lru.charts.gapTimes.some(g => g.t >= ts && g.t < ts + 1.0)",
+        arg=t_seek, timeout=10000)
     assert page.get_by_test_id("replay-message").inner_text() == ""
     probe.check()
