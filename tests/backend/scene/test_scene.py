@@ -218,3 +218,24 @@ def test_scene_rate_is_bounded_by_config():
     assert ConsoleSceneConfig().rate_hz == 10.0
     with pytest.raises(ValidationError, match="rate_hz"):
         ConsoleSceneConfig(rate_hz=30.0)
+
+
+def test_number_inputs_size_the_selected_box_and_the_camera_is_set_on_connect(scene):
+    client = SimpleNamespace(client_id=8, add_notification=lambda **k: None,
+                             camera=SimpleNamespace())
+    scene.apply(make_frame(1.0))
+    scene._gui_box.value = scene._gui_box.options[1]
+    scene._on_box_selected()
+    assert scene._gui_fields["x_max_m"].value == pytest.approx(20.0)  # filled from the box
+    scene._gui_token.value = "good"
+    scene._on_unlock(SimpleNamespace(client=client))
+    scene._gui_fields["x_max_m"].value = 18.5
+    scene._on_apply_fields(SimpleNamespace(client=client))
+    (scanner, boxes, actor), = scene.written
+    assert (scanner, actor) == ("horizontal", "alice")
+    assert boxes[0]["x_max_m"] == pytest.approx(18.5)
+    assert boxes[0]["x_min_m"] == pytest.approx(6.5)
+    # a new client's camera: z up, behind and above the LRU, looking toward the target (+x)
+    scene._on_client_connect(client)
+    assert tuple(client.camera.up_direction) == (0.0, 0.0, 1.0)
+    assert client.camera.position[0] < 0 < client.camera.look_at[0]
