@@ -6,9 +6,9 @@
 Starts one console on the simulator (127.0.0.1) and, one after the other in the same
 chromium, opens each page of ``--pages``: ``scene`` the page as an operator gets it (3-D view,
 the default night palette), ``scene-day`` the same in the day palette (no dimming filter on
-the 3-D view), ``scene-adaptive`` with viser's own adaptive resolution (the page fixes it
-at the screen's pixel ratio), ``no-scene`` without the 3-D view (``?scene=0``), ``peer`` an
-empty page with only a rAF loop (what this chromium does on this machine at all). For each
+the 3-D view), ``scene-fixed`` with the 3-D view's resolution fixed at a pixel ratio of 1
+(instead of viser's adaptive one), ``no-scene`` without the 3-D view (``?scene=0``), ``peer``
+an empty page with only a rAF loop (what this chromium does on this machine at all). For each
 it lets the page settle, records ``requestAnimationFrame`` intervals for ``--seconds`` and
 prints p50/p95/p99, the stream frames received and the strip-chart redraws, beside the bar
 (p95 <= 50 ms) and the ratio to the peer. Exit status 1 when the first page misses the bar.
@@ -41,7 +41,7 @@ requestAnimationFrame(f);
 PAGES = {
     "scene": ("/", "night"),
     "scene-day": ("/", "day"),
-    "scene-adaptive": ("/?scene_dpr=auto", "night"),
+    "scene-fixed": ("/?scene_dpr=1", "night"),
     "no-scene": ("/?scene=0", "night"),
     "peer": (None, None),
 }

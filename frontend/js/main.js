@@ -186,11 +186,11 @@ document.getElementById("replay-seek").addEventListener("change", (e) => replay(
 // ?scene=0 leaves the 3-D view out (a slow laptop without a GPU, or tests that do not look at it).
 const pageParams = new URLSearchParams(location.search);
 const sceneWanted = pageParams.get("scene") !== "0";
-// viser's client adapts its canvas resolution to its frame rate; on a slow machine it flips
-// between two resolutions, and each flip reallocates the canvas and its render targets (a
-// profile under load showed the resizes among its top costs). The view is fixed at the
-// screen's pixel ratio unless ?scene_dpr= says otherwise ("auto": viser's adaptive one).
-const sceneDpr = pageParams.get("scene_dpr") || String(window.devicePixelRatio || 1);
+// viser's client adapts its canvas resolution to its frame rate (on a slow machine it flips
+// between two sizes, reallocating the canvas each time). ?scene_dpr=1 (or any ratio) fixes it
+// instead, for A/B runs of scripts/bench_browser.py; the default stays viser's own, since no
+// run here has shown the fixed one faster.
+const sceneDpr = pageParams.get("scene_dpr") || "auto";
 function sceneUrl(port) {
   const q = sceneDpr === "auto" ? "" : `?fixedDpr=${encodeURIComponent(sceneDpr)}`;
   return `${location.protocol}//${location.hostname}:${port}/${q}`;
