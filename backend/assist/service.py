@@ -25,9 +25,10 @@ from typing import Any
 
 import numpy as np
 
-from lru_core.assist import GangwayReport, LandingAssist, input_from_state, snap_to_landmark
+from lru_core.assist import GangwayReport, LandingAssist, snap_to_landmark
 from lru_core.assist.gangway import JOINTS
 from lru_core.config.assist import AssistConfig
+from lru_core.telegrams.json_state import pose_from_json_state
 
 log = logging.getLogger(__name__)
 
@@ -124,9 +125,13 @@ class LandingService:
         return None if session is None else str(session.link)
 
     def _step(self, payload: dict, instant: tuple[str, ...]) -> None:
-        inp = input_from_state(payload)
+        _, pose = pose_from_json_state(payload)
+        gate = payload.get("output_enabled")
         with self._lock:
-            solution = self.assist.update(inp, link=self._link(), instant=instant)
+            solution = self.assist.update(
+                pose, output_enabled=None if gate is None else bool(gate), link=self._link(),
+                instant=instant,
+            )
             body = solution.to_json()
             body["point"] = None if self._point is None else dict(self._point)
             body["gangway_model"] = {

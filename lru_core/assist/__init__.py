@@ -17,11 +17,9 @@ and the sea state. Stage modules (no I/O):
 from .assistant import (
     GANGWAY_MODES,
     ActualGangway,
-    AssistInput,
     GangwayReport,
     LandingAssist,
     LandingSolution,
-    input_from_state,
 )
 from .gangway import (
     JOINTS,
@@ -40,9 +38,9 @@ from .states import AMBER, GREEN, MARGINAL, NOT_POSSIBLE, POSSIBLE, RED
 
 __all__ = [
     "AMBER", "GREEN", "RED", "POSSIBLE", "MARGINAL", "NOT_POSSIBLE", "JOINTS", "GANGWAY_MODES",
-    "ActualGangway", "AssistInput", "GangwayModel", "GangwayReport", "LandingAssist",
+    "ActualGangway", "GangwayModel", "GangwayReport", "LandingAssist",
     "LandingSolution", "ParkAdvice", "PoseHistory", "SeaState", "SeaStateEstimator",
-    "SnapResult", "forward_kinematics", "input_from_state", "inverse_kinematics",
+    "SnapResult", "forward_kinematics", "inverse_kinematics",
     "inverse_kinematics_batch", "park_assist", "predict_extremes", "snap_to_landmark", "solve",
     "walkway_cross_slope",
 ]

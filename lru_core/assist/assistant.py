@@ -6,8 +6,10 @@ One short orchestrator over the stage modules::
       │            ▲                    ▲
       └► PoseHistory ──► prediction ────┘       park (1 Hz) · sea_state (1 Hz)
 
-:meth:`LandingAssist.update` takes one output (an :class:`AssistInput`, e.g. from the
-``lru.state`` dict via :func:`input_from_state`) and returns a :class:`LandingSolution`
+:meth:`LandingAssist.update` takes one output (the pipeline's :class:`~lru_core.types.Pose`,
+e.g. decoded from an ``lru.state`` dict by
+:func:`~lru_core.telegrams.json_state.pose_from_json_state`, and the output gate) and returns
+a :class:`LandingSolution`
 whose :meth:`~LandingSolution.to_json` is what the API and the panel show (degrees at that
 edge). No I/O here; the console feeds it from its output listener.
 """
@@ -22,6 +24,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..config.assist import AssistConfig
+from ..types import Pose, PoseStatus
 from .gangway import (
     JOINT_UNITS,
     JOINTS,
@@ -47,50 +50,6 @@ from .states import (
 GangwayMode = Literal["stowed", "manoeuvring", "landed"]
 GANGWAY_MODES = ("stowed", "manoeuvring", "landed")
 _TO_EDGE = np.array([1.0, 180.0 / math.pi, 180.0 / math.pi, 180.0 / math.pi])
-
-
-@dataclass(frozen=True)
-class AssistInput:
-    """One pose output as the assist needs it (SI, frames of :mod:`lru_core.frames`)."""
-
-    t: float
-    position: NDArray[np.float64]
-    rpy: NDArray[np.float64]
-    velocity: NDArray[np.float64]
-    body_rate: NDArray[np.float64]
-    covariance: NDArray[np.float64] | None
-    status: str
-    output_enabled: bool | None = None
-    """The output gate (None: not known, e.g. outside the console)."""
-
-
-def input_from_state(state: dict[str, Any]) -> AssistInput:
-    """An :class:`AssistInput` from an ``lru.state`` dict; ValueError if it is not one."""
-
-    def num(key: str) -> float:
-        v = state.get(key)
-        return math.nan if v is None else float(v)
-
-    try:
-        cov_raw = state.get("covariance")
-        cov = None
-        if cov_raw is not None:
-            cov = np.array([[math.nan if v is None else float(v) for v in r] for r in cov_raw])
-            if cov.shape != (6, 6):
-                cov = None
-        gate = state.get("output_enabled")
-        return AssistInput(
-            t=num("t"),
-            position=np.array([num("x"), num("y"), num("z")]),
-            rpy=np.deg2rad([num("roll_deg"), num("pitch_deg"), num("yaw_deg")]),
-            velocity=np.array([num("vx"), num("vy"), num("vz")]),
-            body_rate=np.deg2rad([num("wx_deg_s"), num("wy_deg_s"), num("wz_deg_s")]),
-            covariance=cov,
-            status=str(state.get("status", "LOST")),
-            output_enabled=None if gate is None else bool(gate),
-        )
-    except (TypeError, ValueError) as err:
-        raise ValueError(f"not an lru.state output: {err}") from None
 
 
 @dataclass(frozen=True)
@@ -274,12 +233,19 @@ class LandingAssist:
     # --- the step -----------------------------------------------------------------------
 
     def update(
-        self, inp: AssistInput, *, link: str | None = None, instant: tuple[str, ...] = ()
+        self,
+        pose: Pose,
+        *,
+        output_enabled: bool | None = None,
+        link: str | None = None,
+        instant: tuple[str, ...] = (),
     ) -> LandingSolution:
-        """Assess one output. ``link`` is the console's link to the real-time side;
+        """Assess one output. ``output_enabled`` is the output gate (None: not known, e.g.
+        outside the console); ``link`` is the console's link to the real-time side;
         ``instant`` names further instant events the caller knows of (e.g. a stale output)."""
         cfg = self.config
-        if inp.t < self._last_t - 1.0:
+        status = PoseStatus(pose.status).value
+        if pose.t < self._last_t - 1.0:
             # The clock went back (a replay seeking or looping): the past no longer precedes.
             self._history.clear()
             self.sea.clear()
@@ -287,32 +253,33 @@ class LandingAssist:
             self._prediction = None
             self._next_slow_t = -math.inf
             self._fresh = True
-        self._last_t = inp.t
-        ok = inp.status == "OK" and np.isfinite(inp.position).all() and np.isfinite(inp.rpy).all()
+        self._last_t = pose.t
+        finite = np.isfinite(pose.position).all() and np.isfinite(pose.rpy).all()
+        ok = status == PoseStatus.OK.value and finite
         if ok:
-            if self._history.add(inp.t, inp.position, inp.rpy):
+            if self._history.add(pose.t, pose.position, pose.rpy):
                 self._prediction = None
-            self.sea.add(inp.t, float(inp.position[2]), float(inp.rpy[0]), float(inp.rpy[1]))
-        events = [*self._instant_events(inp, link), *instant]
+            self.sea.add(pose.t, float(pose.position[2]), float(pose.rpy[0]), float(pose.rpy[1]))
+        events = [*self._instant_events(pose, output_enabled, link), *instant]
         point = self.landing_point
-        slow_due = inp.t >= self._next_slow_t
+        slow_due = pose.t >= self._next_slow_t
         if slow_due:
             self._sea_state = self.sea.estimate()
         if point is None:
             if slow_due:
-                self._next_slow_t = inp.t + cfg.summary_period_s
-            return self._solution(inp, events, (), (), None, None, no_point=True)
+                self._next_slow_t = pose.t + cfg.summary_period_s
+            return self._solution(pose, output_enabled, events, (), (), None, None, no_point=True)
 
         solution = solve(
             self.model,
-            inp.position,
-            inp.rpy,
+            pose.position,
+            pose.rpy,
             point,
-            velocity_l=inp.velocity,
-            body_rate=inp.body_rate,
-            covariance=inp.covariance,
+            velocity_l=pose.velocity,
+            body_rate=pose.angular_rate,
+            covariance=pose.covariance,
         )
-        low, high = self._predicted(inp.t)
+        low, high = self._predicted(pose.t)
         widen = cfg.uncertainty_sigmas * np.nan_to_num(solution.sigma, nan=0.0)
         low = np.minimum(low - widen, solution.joints)
         high = np.maximum(high + widen, solution.joints)
@@ -324,7 +291,7 @@ class LandingAssist:
             raw, reasons = raw_joint_state(
                 self.model, j, solution.joints[j], solution.rates[j], low[j], high[j], instant
             )
-            shown, was_sudden = self._tracker.update(name, raw, inp.t, treat_as_instant)
+            shown, was_sudden = self._tracker.update(name, raw, pose.t, treat_as_instant)
             if was_sudden:
                 sudden.append(name)
                 reasons = [*reasons, f"{name} turned red without warning (faster than the prediction)"]
@@ -351,20 +318,25 @@ class LandingAssist:
         if slow_due and ok:
             self._park = self._park_advice(point)
         if slow_due:
-            self._next_slow_t = inp.t + cfg.summary_period_s
-        return self._solution(inp, events, tuple(assessments), tuple(sudden), solution, point)
+            self._next_slow_t = pose.t + cfg.summary_period_s
+        return self._solution(
+            pose, output_enabled, events, tuple(assessments), tuple(sudden), solution, point
+        )
 
     # --- parts --------------------------------------------------------------------------
 
-    def _instant_events(self, inp: AssistInput, link: str | None) -> list[str]:
+    def _instant_events(
+        self, pose: Pose, output_enabled: bool | None, link: str | None
+    ) -> list[str]:
         events = []
         if link is not None and link != "ATTACHED":
             events.append(f"console link {link}")
-        if inp.status != "OK":
-            events.append(f"pose status {inp.status}")
-        elif not (np.isfinite(inp.position).all() and np.isfinite(inp.rpy).all()):
+        status = PoseStatus(pose.status)
+        if status is not PoseStatus.OK:
+            events.append(f"pose status {status.value}")
+        elif not (np.isfinite(pose.position).all() and np.isfinite(pose.rpy).all()):
             events.append("pose not finite")
-        if inp.output_enabled is False:
+        if output_enabled is False:
             events.append("output gate off")
         return events
 
@@ -397,15 +369,15 @@ class LandingAssist:
         )
         return park_assist(self.model, position.mean(axis=0), mean_rpy, point)
 
-    def _actual(self, inp: AssistInput, required: NDArray[np.float64] | None) -> ActualGangway | None:
+    def _actual(self, pose: Pose, required: NDArray[np.float64] | None) -> ActualGangway | None:
         r = self._report
-        if r is None or self.landing_point is None or not np.isfinite(inp.position).all():
+        if r is None or self.landing_point is None or not np.isfinite(pose.position).all():
             return None
-        tip = forward_kinematics(self.model, inp.position, inp.rpy, r.joints)
+        tip = forward_kinematics(self.model, pose.position, pose.rpy, r.joints)
         to_point = self.landing_point - tip
-        boom = tip - pivot_in_l(self.model, inp.position, inp.rpy)
+        boom = tip - pivot_in_l(self.model, pose.position, pose.rpy)
         boom /= max(float(np.linalg.norm(boom)), 1e-9)
-        age = inp.t - r.t
+        age = pose.t - r.t
         diff = r.joints - required if required is not None else np.full(4, np.nan)
         return ActualGangway(
             mode=r.mode,
@@ -418,7 +390,9 @@ class LandingAssist:
             stale=bool(age > self.config.gangway_report_timeout_s),
         )
 
-    def _solution(self, inp, events, assessments, sudden, solution, point, no_point=False):
+    def _solution(
+        self, pose, output_enabled, events, assessments, sudden, solution, point, no_point=False
+    ):
         verdict = overall_verdict(list(assessments), events, no_point)
         reasons = list(verdict.reasons)
         verdict_text, state = verdict.verdict, verdict.state
@@ -437,11 +411,11 @@ class LandingAssist:
         distance = horizontal = None
         if solution is not None and point is not None:
             distance = float(solution.joints[0])
-            d = point - pivot_in_l(self.model, inp.position, inp.rpy)
+            d = point - pivot_in_l(self.model, pose.position, pose.rpy)
             horizontal = float(np.hypot(d[0], d[1]))
         return LandingSolution(
-            t=inp.t,
-            status=inp.status,
+            t=pose.t,
+            status=PoseStatus(pose.status).value,
             landing_point=None if point is None else point.copy(),
             joints=assessments,
             verdict=verdict_text,
@@ -454,6 +428,6 @@ class LandingAssist:
             horizontal_distance_m=horizontal,
             park=self._park,
             sea=self._sea_state,
-            actual=self._actual(inp, None if solution is None else solution.joints),
-            output_enabled=inp.output_enabled,
+            actual=self._actual(pose, None if solution is None else solution.joints),
+            output_enabled=output_enabled,
         )

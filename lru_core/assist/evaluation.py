@@ -14,7 +14,8 @@ import numpy as np
 from ..config.assist import AssistConfig
 from ..sim.motions import ReferencedMotion
 from ..sim.scenario import Scenario
-from .assistant import AssistInput, LandingAssist
+from ..types import Pose, PoseStatus
+from .assistant import LandingAssist
 from .gangway import JOINTS
 from .states import AMBER, RED
 
@@ -62,9 +63,9 @@ def run_assist_on_truth(
     assist.set_landing_point(landing_point)
     run = AssistRun()
     for i, ti in enumerate(t):
-        sol = assist.update(
-            AssistInput(ti, position[i], rpy[i], s.velocity[i], body_rate[i], cov, "OK", True)
-        )
+        pose = Pose(t=float(ti), position=position[i], rpy=rpy[i], velocity=s.velocity[i],
+                    angular_rate=body_rate[i], covariance=cov, status=PoseStatus.OK)
+        sol = assist.update(pose, output_enabled=True)
         for a in sol.joints:
             if a.state == AMBER:
                 run.first_amber.setdefault(a.name, float(ti))

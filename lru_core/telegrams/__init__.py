@@ -8,7 +8,13 @@ own frames.
 """
 
 from .errors import TelegramEncodeError
-from .json_state import JsonStateError, decode_json_state, encode_json_state, json_state
+from .json_state import (
+    JsonStateError,
+    decode_json_state,
+    encode_json_state,
+    json_state,
+    pose_from_json_state,
+)
 from .nmea import nmea_checksum, nmea_sentence
 from .psxn import encode_psxn23, format_psxn23, psxn23_fields
 from .sender import TelegramSender, TelegramSenderStats
@@ -28,6 +34,7 @@ __all__ = [
     "encode_tss1",
     "format_psxn23",
     "json_state",
+    "pose_from_json_state",
     "nmea_checksum",
     "nmea_sentence",
     "parse_tss1",

@@ -92,6 +92,15 @@ def decode_json_state(data: bytes | str) -> tuple[int, Pose]:
     """Inverse of :func:`encode_json_state`: ``(seq, pose)``; ``null`` becomes nan."""
     try:
         obj = json.loads(data)
+    except ValueError as err:
+        raise JsonStateError(f"bad {JSON_TYPE} datagram: {err}") from None
+    return pose_from_json_state(obj)
+
+
+def pose_from_json_state(obj: Any) -> tuple[int, Pose]:
+    """Inverse of :func:`json_state`: ``(seq, pose)`` of the decoded object; ``null`` becomes
+    nan. JsonStateError if it is not one."""
+    try:
         if not isinstance(obj, dict) or obj.get("type") != JSON_TYPE:
             raise JsonStateError(f"not a {JSON_TYPE} object")
 

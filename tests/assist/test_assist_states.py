@@ -12,32 +12,29 @@ from lru_core.assist import (
     NOT_POSSIBLE,
     POSSIBLE,
     RED,
-    AssistInput,
     GangwayReport,
     LandingAssist,
-    input_from_state,
     inverse_kinematics,
 )
 from lru_core.assist.gangway import GangwayModel
 from lru_core.assist.states import StateTracker, raw_joint_state
 from lru_core.config.assist import AssistConfig, AssistGangwayConfig
-from lru_core.telegrams.json_state import json_state
+from lru_core.telegrams.json_state import json_state, pose_from_json_state
 from lru_core.types import Pose, PoseStatus
 
 MODEL = GangwayModel.from_config(AssistGangwayConfig())
 POINT = np.array([7.82, 1.25, 3.0])
 
 
-def _input(t, x=0.0, *, status="OK", gate=True, yaw=0.0, vx=0.0):
-    return AssistInput(
+def _input(t, x=0.0, *, status="OK", yaw=0.0, vx=0.0):
+    return Pose(
         t=t,
         position=np.array([x, 0.0, 0.0]),
         rpy=np.array([0.0, 0.0, yaw]),
         velocity=np.array([vx, 0.0, 0.0]),
-        body_rate=np.zeros(3),
+        angular_rate=np.zeros(3),
         covariance=np.eye(6) * 1e-6,
-        status=status,
-        output_enabled=gate,
+        status=PoseStatus(status),
     )
 
 
@@ -95,16 +92,16 @@ def test_calm_pose_is_possible_after_warm_up_and_marginal_before():
 
 
 @pytest.mark.parametrize(
-    "kwargs, reason",
+    "kwargs, gate, reason",
     [
-        ({"status": "LOST"}, "pose status LOST"),
-        ({"status": "DEGRADED"}, "pose status DEGRADED"),
-        ({"gate": False}, "output gate off"),
+        ({"status": "LOST"}, True, "pose status LOST"),
+        ({"status": "DEGRADED"}, True, "pose status DEGRADED"),
+        ({}, False, "output gate off"),
     ],
 )
-def test_an_instant_event_is_not_possible_at_once_and_named(kwargs, reason):
+def test_an_instant_event_is_not_possible_at_once_and_named(kwargs, gate, reason):
     assist, _ = _warmed()
-    sol = assist.update(_input(20.0, **kwargs))
+    sol = assist.update(_input(20.0, **kwargs), output_enabled=gate)
     assert sol.verdict == NOT_POSSIBLE
     assert sol.reasons[0] == reason and sol.instant_events == (reason,)
     assert sol.sudden == ()
@@ -172,9 +169,9 @@ def test_reported_gangway_against_the_required_joints():
         GangwayReport(t=0.0, joints=required, mode="flying")  # type: ignore[arg-type]
 
 
-def test_input_from_the_json_state_telegram():
+def test_the_json_state_telegram_feeds_the_assist_its_pose_and_gate():
     pose = Pose(
-        t=3.0,
+        t=20.0,
         position=np.array([0.1, -0.2, 0.3]),
         rpy=np.deg2rad([1.0, 2.0, 3.0]),
         velocity=np.array([0.01, 0.02, 0.03]),
@@ -183,12 +180,17 @@ def test_input_from_the_json_state_telegram():
         status=PoseStatus.OK,
     )
     state = json_state(pose, seq=5) | {"output_enabled": False}
-    inp = input_from_state(state)
-    np.testing.assert_allclose(inp.rpy, pose.rpy)
-    np.testing.assert_allclose(inp.covariance, pose.covariance)
-    assert inp.status == "OK" and inp.output_enabled is False
+    seq, decoded = pose_from_json_state(state)
+    assert seq == 5 and decoded.status is PoseStatus.OK
+    np.testing.assert_allclose(decoded.rpy, pose.rpy)
+    np.testing.assert_allclose(decoded.covariance, pose.covariance)
+    assist, _ = _warmed()
+    sol = assist.update(decoded, output_enabled=state["output_enabled"])
+    assert sol.output_enabled is False and sol.instant_events == ("output gate off",)
+    np.testing.assert_allclose([j.value for j in sol.joints],
+                               inverse_kinematics(MODEL, pose.position, pose.rpy, POINT))
     with pytest.raises(ValueError):
-        input_from_state({"x": "north"})
+        pose_from_json_state({"x": "north"})
 
 
 def test_ik_agrees_with_what_the_assist_shows():
