@@ -13,6 +13,7 @@ from lru_core.sim import load_scenario
 CASES = [
     # scenario, landing point in L (see each scenario's header), the joint that runs out, Hz
     ("assist_drift_away", (7.82, 1.25, 3.0), "telescope", 10.0),
+    ("assist_drift_short", (7.82, 1.25, 3.0), "telescope", 10.0),  # the browser test's
     ("assist_yaw_drift", (8.8, -3.0, 4.3), "slew", 10.0),
     ("assist_sea_growth", (7.82, 1.25, 3.3), "luff", 5.0),
 ]
