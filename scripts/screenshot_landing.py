@@ -1,29 +1,46 @@
-"""Screenshot of the landing assist panel on the drift scenario: ``docs/landing-assist.png``.
+"""Screenshot of the landing assist on the short drift scenario: ``docs/landing-assist.png``.
 
-Usage: ``python scripts/screenshot_landing.py [--scenario assist_drift_away] [--at-s 42]
-[--out docs/landing-assist.png] [--scene]``.
+Usage: ``python scripts/screenshot_landing.py [--scenario assist_drift_short]
+[--verdict MARGINAL] [--out docs/landing-assist.png]``.
 
-Runs ``lru console --simulate SCENARIO`` on 127.0.0.1 (its own state folder), enables the
-output gate (a control token), sets the landing point on the left boat-landing tube by
-``PUT /api/v1/landing/point``, waits until the scenario has run ``--at-s`` seconds (the
-drift scenario is MARGINAL there) and photographs the page with the landing tab open.
+The operator's path, as ``tests/browser/test_landing_assist.py`` drives it (the same
+helper, ``tests/helpers/scene_click.py``): the scenario is simulated into a recording and
+replayed by ``lru console --replay`` on 127.0.0.1 (its own state folder), paused while the
+page and viser's 3-D view load; in the 3-D view's *Edit* folder the operator token unlocks
+editing, *click sets landing point* is ticked and the left boat-landing tube is clicked.
+Then the replay is sought to its start and played, the output gate is enabled (control
+token) once the pose is OK, and the page (landing tab open, 3-D view included) is
+photographed when the verdict first reads ``--verdict`` with the telescope's state.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import subprocess
 import sys
 import tempfile
 import time
+import urllib.error
 import urllib.request
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from console_browser import CHROMIUM, CHROMIUM_ARGS, console_process, make_token  # noqa: E402
-
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(ROOT))
+
+from console_browser import (  # noqa: E402
+    CHROMIUM,
+    CHROMIUM_ARGS,
+    LRU,
+    console_process,
+    make_token,
+)
+
+from tests.helpers.scene_click import TUBE_FRONT_L, SceneClicker  # noqa: E402
+
+WAIT_S = 600.0
+"""Deadline for each step (a loaded machine draws viser's view every few seconds), s."""
 
 
 def _call(url: str, token: str | None = None, body: object = None, method: str = "GET"):
@@ -35,41 +52,79 @@ def _call(url: str, token: str | None = None, body: object = None, method: str =
         return json.loads(r.read() or b"null")
 
 
+def _until(fn, what: str, timeout_s: float = WAIT_S, step_s: float = 0.5):
+    deadline = time.monotonic() + timeout_s
+    while not (v := fn()):
+        if time.monotonic() > deadline:
+            raise SystemExit(f"timed out waiting for {what}")
+        time.sleep(step_s)
+    return v
+
+
+def _gate_on(api: str, control: str) -> bool:
+    st = _call(f"{api}/status")
+    if st.get("output_enabled"):
+        return True
+    if st.get("status") == "OK":
+        try:
+            _call(f"{api}/output", control, {"enabled": True}, "POST")
+        except urllib.error.HTTPError:  # refused while the reference settles
+            pass
+    return False
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--scenario", default="assist_drift_away")
-    parser.add_argument("--at-s", type=float, default=42.0)
+    parser.add_argument("--scenario", default="assist_drift_short")
+    parser.add_argument("--duration", type=float, default=75.0, help="recorded, s")
+    parser.add_argument("--verdict", default="MARGINAL",
+                        choices=("LANDING POSSIBLE", "MARGINAL", "NOT POSSIBLE"))
     parser.add_argument("--out", default=str(ROOT / "docs" / "landing-assist.png"))
-    parser.add_argument("--scene", action="store_true", help="include the 3-D view")
     args = parser.parse_args()
     from playwright.sync_api import sync_playwright
 
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
+        recording = work / "drift.sqlite"
+        subprocess.run([str(LRU), "simulate", "--scenario", args.scenario, "--duration",
+                        str(args.duration), "--out", str(recording)], check=True)
         control = make_token(work / "state", "screenshot-control", "control")
-        with console_process(work, ["--simulate", args.scenario]) as (url, token):
-            started = time.monotonic()
+        with console_process(work, ["--replay", str(recording)]) as (url, token):
             api = f"{url}/api/v1"
-            while _call(f"{api}/status").get("status") != "OK":
-                time.sleep(0.5)
-            _call(f"{api}/output", control, {"enabled": True}, "POST")
-            _call(f"{api}/landing/point", token, {"x": 7.82, "y": 1.25, "z": 0.0}, "PUT")
+            _until(lambda: _gate_on(api, control), "an OK pose")
+            _call(f"{api}/replay", token, {"action": "pause"}, "POST")
             with sync_playwright() as p:
                 browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
                 page = browser.new_page(viewport={"width": 1280, "height": 900})
-                page.goto(url + ("/" if args.scene else "/?scene=0"))
-                act = {"force": True, "timeout": 120000}
-                page.get_by_test_id("login-token").fill(token, **act)
-                page.get_by_test_id("login-submit").click(**act)
-                page.get_by_test_id("tab-landing").click(**act)
-                while time.monotonic() - started < args.at_s:
-                    time.sleep(0.5)
-                time.sleep(2.0)
+                page.set_default_timeout(WAIT_S * 1000)
+                page.goto(url + "/")
+                page.wait_for_function("() => !!(window.__lru && window.__lru.landing)")
+                # viser's view first: the panel sets its iframe's address when its stream
+                # opens, and a click then would wait for that page to load.
+                scene = SceneClicker(page, timeout_s=WAIT_S)
+                scene.wait_drawn()
+                page.get_by_test_id("login-token").fill(token)
+                page.get_by_test_id("login-submit").click()
+                page.get_by_test_id("tab-landing").click()
+                scene.arm_landing_pick(token)
+                point = scene.click_point(TUBE_FRONT_L, api)
+                print(f"clicked the tube: landing point {point}")
+                _call(f"{api}/replay", token, {"action": "seek", "t": 0.0}, "POST")
+                _call(f"{api}/replay", token, {"action": "play"}, "POST")
+                _until(lambda: not _call(f"{api}/status").get("output_enabled"), "the reset")
+                _until(lambda: _gate_on(api, control), "an OK pose after the seek")
+
+                def shown():
+                    v = page.get_by_test_id("landing-verdict").get_attribute("data-verdict")
+                    return v == args.verdict and v
+
+                _until(shown, f"the verdict {args.verdict}", step_s=0.2)
+                time.sleep(1.0)  # the 3-D view's gangway in the same colour
                 Path(args.out).parent.mkdir(parents=True, exist_ok=True)
                 page.screenshot(path=args.out)
-                verdict = page.get_by_test_id("landing-verdict").get_attribute("data-verdict")
+                tele = page.get_by_test_id("joint-telescope").get_attribute("data-state")
                 browser.close()
-    print(f"{args.out}: verdict {verdict}")
+    print(f"{args.out}: verdict {args.verdict}, telescope {tele}")
     return 0
 
 

@@ -48,6 +48,12 @@ log = logging.getLogger(__name__)
 
 TRAIL_S = 10.0
 PICK_RADIUS_M = 0.6
+INITIAL_CAMERA_POSITION = (-9.0, -6.0, 7.0)
+"""Where a new client's camera starts, L (m): behind and above the LRU..."""
+INITIAL_CAMERA_LOOK_AT = (9.0, 0.0, 0.0)
+"""...looking toward the target (+x of L)..."""
+INITIAL_CAMERA_FOV_DEG = 75.0
+"""...with this vertical field of view, °. Tests project points of L with these three."""
 
 SCANNER_COLOURS: dict[str, tuple[int, int, int]] = {
     "horizontal": (40, 175, 255),
@@ -593,5 +599,6 @@ class ConsoleScene:
     def _on_client_connect(self, client: viser.ClientHandle) -> None:
         # Behind and above the LRU, looking toward the target (+x of L).
         client.camera.up_direction = (0.0, 0.0, 1.0)
-        client.camera.position = (-9.0, -6.0, 7.0)
-        client.camera.look_at = (9.0, 0.0, 0.0)
+        client.camera.position = INITIAL_CAMERA_POSITION
+        client.camera.look_at = INITIAL_CAMERA_LOOK_AT
+        client.camera.fov = np.deg2rad(INITIAL_CAMERA_FOV_DEG)
