@@ -86,7 +86,7 @@ class SceneClicker:
         self.page = page
         self.frame = page.frame_locator("[data-testid=scene-frame]")
         self.timeout_ms = timeout_s * 1000.0
-        self.canvas = self.frame.locator("canvas").first
+        self.canvases = self.frame.locator("canvas")
 
     def _click(self, locator) -> None:
         locator.wait_for(state="visible", timeout=self.timeout_ms)
@@ -102,17 +102,26 @@ class SceneClicker:
         return True
 
     def canvas_box(self) -> dict | None:
-        """viser's WebGL canvas's box on the page, None while there is none (viser may
-        replace its canvas while it connects, e.g. after a lost WebGL context)."""
+        """The box on the page of viser's WebGL canvas, None while there is none.
+
+        viser's client has more than one canvas, the first of them 0 × 0 pixels: the view is
+        the largest one. (A click placed with the first canvas's box misses the view.)"""
         try:
-            b = self.canvas.bounding_box(timeout=5000)
-        except Exception:  # playwright's TimeoutError: no canvas just now
+            index = self.frame.locator("body").evaluate(
+                "() => { let best = -1, area = 0;"
+                " document.querySelectorAll('canvas').forEach((c, i) => {"
+                " const a = c.width * c.height; if (a > area) { area = a; best = i; } });"
+                " return best; }", timeout=self.timeout_ms)
+            if index < 0:
+                return None
+            b = self.canvases.nth(index).bounding_box(timeout=self.timeout_ms)
+        except Exception:  # playwright's TimeoutError: the view is being re-made just now
             return None
         return b if b is not None and b["width"] > 50 and b["height"] > 50 else None
 
     def wait_drawn(self) -> dict:
-        """Until viser's WebGL canvas is laid out, and still there a second later; its box."""
-        self.canvas.wait_for(state="visible", timeout=self.timeout_ms)
+        """Until viser's view is laid out, and the same a moment later; its box."""
+        self.canvases.first.wait_for(state="attached", timeout=self.timeout_ms)
 
         def steady():
             first = self.canvas_box()
@@ -120,16 +129,23 @@ class SceneClicker:
             return first is not None and self.canvas_box() == first and first
 
         box = _until(steady, self.timeout_ms / 1000.0)
-        assert box, "viser's canvas never settled"
+        assert box, "viser's view never settled"
         return box
 
     def arm_landing_pick(self, token: str, *, attempts: int = 4) -> None:
         """Unlock editing with ``token`` and tick "click sets landing point" (Edit folder),
         then fold the folder again: open, it covers the middle of the view."""
         edit = self.frame.get_by_text("Edit", exact=True)
-        self._click(edit)
         field = self.frame.get_by_label("operator token")
         button = self.frame.get_by_role("button", name="unlock editing")
+        for _ in range(2 * attempts):  # a click on the minimised panel may only raise it
+            if field.is_visible():
+                break
+            self._click(edit)
+            try:
+                field.wait_for(state="visible", timeout=60000)
+            except Exception:  # playwright's TimeoutError: the folder did not open (yet)
+                continue
         for _ in range(attempts):
             self._click(field)
             self.page.keyboard.press("Control+A")
