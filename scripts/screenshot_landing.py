@@ -95,7 +95,8 @@ def main() -> int:
             _call(f"{api}/replay", token, {"action": "pause"}, "POST")
             with sync_playwright() as p:
                 browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
-                page = browser.new_page(viewport={"width": 1280, "height": 900})
+                # A bridge screen: viser's view wider than its 576 px "mobile" layout.
+                page = browser.new_page(viewport={"width": 1920, "height": 1080})
                 page.set_default_timeout(WAIT_S * 1000)
                 page.goto(url + "/")
                 page.wait_for_function("() => !!(window.__lru && window.__lru.landing)")

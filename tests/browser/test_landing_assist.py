@@ -96,7 +96,9 @@ def test_click_landing_point_then_drift_goes_possible_marginal_not_possible(
     _json(f"{api}/replay", console.token, {"action": "pause"}, "POST")
     step("pose OK, gate on, replay paused")
 
-    ctx, page, probe = open_page(browser, console.url + "/")
+    # A bridge screen: in a narrower page viser's view is under its 576 px "mobile" width,
+    # where the controls are a bottom sheet whose folders did not open to clicks.
+    ctx, page, probe = open_page(browser, console.url + "/", viewport=(1920, 1080))
     try:
         # The panel's scripts are running (else the login form would submit natively).
         page.wait_for_function("() => !!(window.__lru && window.__lru.landing)")

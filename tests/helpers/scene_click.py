@@ -77,9 +77,10 @@ def _value(field) -> str | None:
 class SceneClicker:
     """The 3-D view of one panel page, driven with real mouse clicks and key presses.
 
-    Real clicks at the controls' boxes, not Playwright's element clicks: viser's control panel
-    is a bottom sheet in the narrow iframe, and scrolling it into view hangs on a loaded
-    machine.
+    Real clicks at the controls' boxes, not Playwright's element clicks (scrolling viser's
+    panel into view hung on a loaded machine). The page should be wide enough (1920 px) that
+    viser's view is over its 576 px "mobile" width: under it the controls are a bottom sheet
+    whose collapsed sections kept the Edit folder shut.
     """
 
     def __init__(self, page, *, timeout_s: float = 120.0) -> None:
