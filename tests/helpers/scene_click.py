@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import time
 import urllib.request
 from collections.abc import Sequence
@@ -142,6 +143,12 @@ class SceneClicker:
         for _ in range(2 * attempts):  # a click on the minimised panel may only raise it
             if field.is_visible():
                 break
+            if not edit.is_visible():  # the scene starts with viser's panel minimised
+                expand = self.frame.get_by_label(re.compile(r"^Expand")).first
+                if expand.count():
+                    self._click(expand)
+                    _until(edit.is_visible, 60.0, 1.0)
+                continue
             self._click(edit)
             try:
                 field.wait_for(state="visible", timeout=60000)
