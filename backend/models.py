@@ -70,7 +70,9 @@ class Status(_Response):
     points: dict[str, PointCounts] = Field(default_factory=dict)
     link: str = Field(description="STARTING, ATTACHED or LOST (the real-time process).")
     rt_pid: int | None = None
-    restarts: int = 0
+    restarts: int = Field(0, description=(
+        "Real-time processes the supervisor started to replace one that ended (whether it "
+        "started that one or re-attached to it), since this web process started."))
     stream: StreamStats | None = None
 
 

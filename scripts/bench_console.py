@@ -84,18 +84,24 @@ async def _load(url: str, viser_port: int | None, n_ws: int, poll_hz: float,
             disconnects += 1
         counts.append(n)
 
+    viser_disconnects = 0
+
     async def viser_client() -> int:
         import viser
 
+        nonlocal viser_disconnects
         messages = 0
-        async with websockets.connect(f"ws://127.0.0.1:{viser_port}/", max_size=None,
-                                      subprotocols=[f"viser-v{viser.__version__}"]) as ws:
-            while time.monotonic() < end:
-                try:
-                    await asyncio.wait_for(ws.recv(), timeout=1.0)
-                    messages += 1
-                except asyncio.TimeoutError:
-                    continue
+        try:
+            async with websockets.connect(f"ws://127.0.0.1:{viser_port}/", max_size=None,
+                                          subprotocols=[f"viser-v{viser.__version__}"]) as ws:
+                while time.monotonic() < end:
+                    try:
+                        await asyncio.wait_for(ws.recv(), timeout=1.0)
+                        messages += 1
+                    except asyncio.TimeoutError:
+                        continue
+        except (websockets.ConnectionClosed, OSError):
+            viser_disconnects += 1
         return messages
 
     async def poller() -> tuple[int, int]:
@@ -123,7 +129,8 @@ async def _load(url: str, viser_port: int | None, n_ws: int, poll_hz: float,
     polled = await poll if poll else (0, 0)
     viser_messages = await vis if vis else None
     return {"latencies": latencies, "counts": counts, "disconnects": disconnects,
-            "polled_ok": polled[0], "polled_bad": polled[1], "viser_messages": viser_messages}
+            "polled_ok": polled[0], "polled_bad": polled[1], "viser_messages": viser_messages,
+            "viser_disconnects": viser_disconnects if viser_port else None}
 
 
 def _load_child(conn, *args) -> None:
@@ -197,14 +204,70 @@ class Console:
                 self.proc.kill()
 
 
-def _rss_mb(pid: int) -> float | None:
+def _proc_usage(pid: int) -> tuple[float, int, int] | None:
+    """(RSS MB, open file descriptors, threads) of a process, from /proc; None if gone."""
     try:
-        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1]) / 1024.0
-    except OSError:
+        fields = dict(line.split(":", 1) for line in
+                      Path(f"/proc/{pid}/status").read_text().splitlines() if ":" in line)
+        fds = len(os.listdir(f"/proc/{pid}/fd"))
+        return int(fields["VmRSS"].split()[0]) / 1024.0, fds, int(fields["Threads"])
+    except (OSError, KeyError, ValueError):
         return None
-    return None
+
+
+class UsageWatch:
+    """Samples RSS, file descriptors and threads of some processes every ``period_s`` in a
+    thread, so a soak reports growth from its first minute (after warm-up) to its end and
+    the peak, not just two end points."""
+
+    def __init__(self, pids: dict[str, int], period_s: float = 30.0) -> None:
+        import threading
+
+        self.pids = pids
+        self.period_s = period_s
+        self.samples: dict[str, list[tuple[float, tuple[float, int, int]]]] = {
+            name: [] for name in pids}
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def start(self) -> "UsageWatch":
+        self._sample()
+        self._thread.start()
+        return self
+
+    def _sample(self) -> None:
+        now = time.monotonic()
+        for name, pid in self.pids.items():
+            usage = _proc_usage(pid)
+            if usage is not None:
+                self.samples[name].append((now, usage))
+
+    def _run(self) -> None:
+        while not self._stop.wait(self.period_s):
+            self._sample()
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(5.0)
+        self._sample()
+
+    def report(self, settle_s: float = 60.0) -> list[str]:
+        """Per process: RSS, fds and threads at the first sample after ``settle_s``, at the
+        end, and the peak."""
+        lines = []
+        for name, samples in self.samples.items():
+            if not samples:
+                lines.append(f"{name}: no samples (process gone?)")
+                continue
+            t0 = samples[0][0]
+            settled = next((u for t, u in samples if t - t0 >= settle_s), samples[0][1])
+            end = samples[-1][1]
+            peak = tuple(max(u[i] for _, u in samples) for i in range(3))
+            lines.append(
+                f"{name}: RSS {settled[0]:.0f} -> {end[0]:.0f} MB ({end[0] - settled[0]:+.1f}, "
+                f"peak {peak[0]:.0f}); fds {settled[1]} -> {end[1]} (peak {peak[1]}); "
+                f"threads {settled[2]} -> {end[2]} (peak {peak[2]}); {len(samples)} samples")
+        return lines
 
 
 def _max_gap_ms(received, t0: float, t1: float) -> float | None:
@@ -321,15 +384,25 @@ port = {receiver.port}
     if args.soak_min > 0 and again:
         console.wait(lambda s: s.get("status") == "OK", 120.0)
         web_pid, rt_now = console.proc.pid, again["rt_pid"]
-        rss0 = (_rss_mb(web_pid), _rss_mb(rt_now))
+        watch = UsageWatch({"web": web_pid, "real-time": rt_now}).start()
         t_soak = time.monotonic()
         soak = run_load(console.url, viser_port, 5, 20.0, args.soak_min * 60.0).get()
-        rss1 = (_rss_mb(web_pid), _rss_mb(rt_now))
+        watch.stop()
+        after = console.get("/status")
         got = receiver.stop()
         soaked = [r for r in got if r[0] >= t_soak]
-        print(f"5. soak {args.soak_min:g} min: RSS web {rss0[0]:.0f} -> {rss1[0]:.0f} MB, "
-              f"real-time {rss0[1]:.0f} -> {rss1[1]:.0f} MB; telegram seq gaps "
-              f"{sequence_gaps(soaked)}; stream disconnects {soak['disconnects']}")
+        print(f"5. soak {args.soak_min:g} min, 5 stream clients, REST poller 20 req/s"
+              + (", 1 viser client" if viser_port else "") + ":")
+        for line in watch.report():
+            print(f"   {line}")
+        print(f"   telegrams {len(soaked)}, sequence gaps {sequence_gaps(soaked)}, longest "
+              f"gap {_max_gap_ms(got, t_soak, time.monotonic()) or float('nan'):.1f} ms")
+        print(f"   stream: frames per client {sorted(soak['counts'])}, disconnects "
+              f"{soak['disconnects']}, viser disconnects {soak.get('viser_disconnects')}; "
+              f"REST {soak['polled_ok']} ok, {soak['polled_bad']} failed")
+        print(f"   real-time pid {after.get('rt_pid')} (soak started with {rt_now}), link "
+              f"{after.get('link')}, restarts {after.get('restarts')}, outputs dropped "
+              f"{after.get('outputs_dropped')}, channel dropped {after.get('channel_dropped')}")
     else:
         got = receiver.stop()
     jitter_console = single_period_jitter(

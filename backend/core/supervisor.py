@@ -90,9 +90,13 @@ class Supervisor:
         """The real-time process this supervisor spawned last (None if it attached to one
         started by someone else)."""
         self.spawns = 0
+        """Real-time processes this supervisor started."""
         self.restarts = 0
-        """Spawns after the first (a real-time process died and was replaced)."""
+        """Real-time processes started to replace one that ended: every spawn after this
+        supervisor had a process, whether it spawned that one or attached to it (a console
+        re-attached after its own restart, then the real-time process died: 1)."""
         self.attaches = 0
+        """Connections that came up (each new real-time process, each re-attach)."""
         self.last_exit_code: int | None = None
         """Exit code of the last real-time process we spawned that ended (None: none did)."""
         self.client: ChannelClient | None = None
@@ -210,7 +214,7 @@ class Supervisor:
                 start_new_session=True, close_fds=True, env=self.env,
                 cwd=None if self.cwd is None else str(self.cwd),
             )
-        if self.spawns:
+        if self.spawns or self.attaches:
             self.restarts += 1
         self.spawns += 1
         log.info("started the real-time process (pid %d): %s", self.process.pid,

@@ -110,3 +110,54 @@ def test_supervisor_backs_off_a_process_that_cannot_start(tmp_path) -> None:
     assert sup.last_exit_code == 2 and sup.restarts == sup.spawns - 1
     assert "boom" in sup.last_log_lines(1)[0]
     assert links == []  # never attached
+
+
+STAND_IN = """
+import fcntl, os, sys, time
+from pathlib import Path
+from backend.core.channel import ChannelServer
+state = Path(sys.argv[1])
+lock = open(state / "realtime.lock", "a+")
+fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+ChannelServer(state / "realtime.sock", on_command=lambda reply, body: None,
+              hello=lambda: {"rt_pid": os.getpid()})
+time.sleep(600)
+"""
+
+
+def test_supervisor_counts_a_restart_of_a_process_it_only_re_attached_to(tmp_path) -> None:
+    """restarts counts replacements of a process that ended, also of one this supervisor did
+    not spawn (a console restarted, re-attached, then the real-time process died)."""
+    import os
+    import signal
+    import subprocess
+
+    from pathlib import Path
+
+    REPO = Path(__file__).resolve().parents[3]
+    argv = [sys.executable, "-c", STAND_IN, str(tmp_path)]
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    earlier = subprocess.Popen(argv, cwd=REPO, env=env)  # started by an earlier console
+    assert wait_for(lambda: (tmp_path / "realtime.sock").exists(), 30.0)
+    hellos: list[int] = []
+    sup = Supervisor(argv, tmp_path, on_link=lambda link: None, env=env, cwd=REPO,
+                     on_frame=lambda kind, body: hellos.append(body["rt_pid"])
+                     if kind == "hello" else None, backoff_min_s=0.1)
+    sup.start()
+    try:
+        assert wait_for(lambda: hellos == [earlier.pid], 30.0), hellos
+        assert (sup.spawns, sup.attaches, sup.restarts) == (0, 1, 0)
+        earlier.send_signal(signal.SIGKILL)
+        earlier.wait(5.0)
+        assert wait_for(lambda: len(hellos) == 2, 30.0), "no replacement attached"
+        assert hellos[1] == sup.pid != earlier.pid
+        assert (sup.spawns, sup.restarts) == (1, 1)
+        sup.process.send_signal(signal.SIGKILL)
+        assert wait_for(lambda: len(hellos) == 3, 30.0)
+        assert (sup.spawns, sup.restarts) == (2, 2)
+    finally:
+        sup.stop()
+        for proc in (earlier, sup.process):
+            if proc is not None and proc.poll() is None:
+                proc.kill()
+                proc.wait(5.0)

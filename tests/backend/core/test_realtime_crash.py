@@ -102,7 +102,8 @@ def test_realtime_survives_the_console_and_the_console_survives_the_realtime(tmp
             session.command("output", enabled=True)
         assert session.wait_attached(180.0), "the supervisor did not bring it back"
         new_pid = session.hello()["rt_pid"]
-        assert new_pid != rt_pid and session.status()["restarts"] == 0  # first spawn here
+        # It re-attached to a process it did not spawn; replacing that one is a restart.
+        assert new_pid != rt_pid and session.status()["restarts"] == 1
         assert session.supervisor.spawns == 1
         t_back = time.monotonic()
         assert wait_for(lambda: len(sink.since(t_back)) > 20, 30.0), "no telegrams after restart"
