@@ -57,6 +57,22 @@ class StreamStats(BaseModel):
     latency_p99_ms: float | None = None
 
 
+class ProcessPriority(_Response):
+    requested: int | None = Field(None, description="Niceness asked for (null: none).")
+    applied: bool = Field(False, description="Whether it was granted.")
+    nice: int | None = Field(None, description="The niceness in force.")
+    detail: str = ""
+
+
+class Priority(BaseModel):
+    realtime: ProcessPriority | None = Field(
+        None, description="The real-time process's (console.realtime_nice; negative needs "
+        "root or CAP_SYS_NICE).")
+    web: ProcessPriority | None = Field(
+        None, description="Set only when the real-time process's was refused: the web "
+        "process lowered its own instead (console.web_nice_fallback).")
+
+
 class Status(_Response):
     status: str | None = Field(None, description="Pose status of the last output.")
     sensors: dict[str, SensorStatus] = Field(default_factory=dict)
@@ -74,6 +90,7 @@ class Status(_Response):
         "Real-time processes the supervisor started to replace one that ended (whether it "
         "started that one or re-attached to it), since this web process started."))
     stream: StreamStats | None = None
+    priority: Priority | None = None
 
 
 class Pose(_Response):

@@ -55,33 +55,49 @@ LRU = str(Path(sys.executable).with_name("lru"))
 
 # --- load generator (a child process, so its work does not share this process's GIL) ----
 async def _load(url: str, viser_port: int | None, n_ws: int, poll_hz: float,
-                duration_s: float) -> dict:
+                duration_s: float, scanner_names: tuple[str, ...] = ()) -> dict:
     import httpx
     import websockets
 
     ws_url = url.replace("http://", "ws://") + "/api/v1/stream"
     latencies: list[float] = []
+    scan_latencies: list[float] = []
+    """Scan arrival -> telegram sent of the scan-updated outputs one client saw (the
+    real-time process's own clocks, carried in each frame)."""
+    scanners = set(scanner_names)
     counts: list[int] = []
     disconnects = 0
     end = time.monotonic() + duration_s
 
-    async def stream_client() -> None:
-        nonlocal disconnects
+    connect_failures = 0
+
+    async def stream_client(first: bool) -> None:
+        # A client that loses its connection counts a disconnect and connects again, so a
+        # soak goes on measuring; a handshake that times out (an overloaded machine) is a
+        # connect failure, not a disconnect.
+        nonlocal disconnects, connect_failures
         n = 0
-        try:
-            async with websockets.connect(ws_url, max_size=None) as ws:
-                while time.monotonic() < end:
-                    try:
-                        msg = await asyncio.wait_for(ws.recv(), timeout=1.0)
-                    except asyncio.TimeoutError:
-                        continue
-                    now = time.monotonic()
-                    frame = json.loads(msg)
-                    if frame.get("t_arrival_monotonic") is not None:
-                        latencies.append(now - frame["t_arrival_monotonic"])
-                    n += 1
-        except websockets.ConnectionClosed:
-            disconnects += 1
+        while time.monotonic() < end:
+            try:
+                async with websockets.connect(ws_url, max_size=None, open_timeout=30.0) as ws:
+                    while time.monotonic() < end:
+                        try:
+                            msg = await asyncio.wait_for(ws.recv(), timeout=1.0)
+                        except asyncio.TimeoutError:
+                            continue
+                        now = time.monotonic()
+                        frame = json.loads(msg)
+                        if frame.get("t_arrival_monotonic") is not None:
+                            latencies.append(now - frame["t_arrival_monotonic"])
+                            if first and frame.get("trigger") in scanners:
+                                scan_latencies.append(frame["t_sent_monotonic"]
+                                                      - frame["t_arrival_monotonic"])
+                        n += 1
+            except websockets.ConnectionClosed:
+                disconnects += 1
+            except (OSError, TimeoutError, websockets.InvalidHandshake):
+                connect_failures += 1
+                await asyncio.sleep(1.0)
         counts.append(n)
 
     viser_disconnects = 0
@@ -93,6 +109,7 @@ async def _load(url: str, viser_port: int | None, n_ws: int, poll_hz: float,
         messages = 0
         try:
             async with websockets.connect(f"ws://127.0.0.1:{viser_port}/", max_size=None,
+                                          open_timeout=30.0,
                                           subprotocols=[f"viser-v{viser.__version__}"]) as ws:
                 while time.monotonic() < end:
                     try:
@@ -100,7 +117,8 @@ async def _load(url: str, viser_port: int | None, n_ws: int, poll_hz: float,
                         messages += 1
                     except asyncio.TimeoutError:
                         continue
-        except (websockets.ConnectionClosed, OSError):
+        except (websockets.ConnectionClosed, websockets.InvalidHandshake, OSError,
+                TimeoutError):
             viser_disconnects += 1
         return messages
 
@@ -122,7 +140,7 @@ async def _load(url: str, viser_port: int | None, n_ws: int, poll_hz: float,
                 await asyncio.sleep(max(0.0, next_t - time.monotonic()))
         return ok, bad
 
-    tasks = [asyncio.create_task(stream_client()) for _ in range(n_ws)]
+    tasks = [asyncio.create_task(stream_client(i == 0)) for i in range(n_ws)]
     poll = asyncio.create_task(poller()) if poll_hz > 0 else None
     vis = asyncio.create_task(viser_client()) if viser_port else None
     await asyncio.gather(*tasks)
@@ -130,7 +148,8 @@ async def _load(url: str, viser_port: int | None, n_ws: int, poll_hz: float,
     viser_messages = await vis if vis else None
     return {"latencies": latencies, "counts": counts, "disconnects": disconnects,
             "polled_ok": polled[0], "polled_bad": polled[1], "viser_messages": viser_messages,
-            "viser_disconnects": viser_disconnects if viser_port else None}
+            "viser_disconnects": viser_disconnects if viser_port else None,
+            "connect_failures": connect_failures, "scan_latencies": scan_latencies}
 
 
 def _load_child(conn, *args) -> None:
@@ -138,17 +157,21 @@ def _load_child(conn, *args) -> None:
 
 
 def run_load(url: str, viser_port: int | None, n_ws: int, poll_hz: float,
-             duration_s: float):
+             duration_s: float, scanner_names: tuple[str, ...] = ()):
     """Start the load in a child process; ``.get()`` waits for its figures."""
     ctx = mp.get_context("spawn")
     parent, child = ctx.Pipe()
     proc = ctx.Process(target=_load_child,
-                       args=(child, url, viser_port, n_ws, poll_hz, duration_s), daemon=True)
+                       args=(child, url, viser_port, n_ws, poll_hz, duration_s,
+                             tuple(scanner_names)), daemon=True)
     proc.start()
 
     class Pending:
         def get(self) -> dict:
-            out = parent.recv()
+            try:
+                out = parent.recv()
+            except EOFError:
+                raise SystemExit("the load generator died (see its traceback above)") from None
             proc.join(5.0)
             return out
 
@@ -230,7 +253,7 @@ class UsageWatch:
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
 
-    def start(self) -> "UsageWatch":
+    def start(self) -> UsageWatch:
         self._sample()
         self._thread.start()
         return self
@@ -287,6 +310,8 @@ def main() -> int:
     p.add_argument("--duration", type=float, default=20.0, help="s per measured phase")
     p.add_argument("--warmup", type=float, default=5.0, help="s left out at each start")
     p.add_argument("--soak-min", type=float, default=0.0, help="soak minutes (0: none)")
+    p.add_argument("--rounds", type=int, default=2,
+                   help="paired rounds of `lru run` alone and the console (alternating order)")
     args = p.parse_args()
 
     from lru_core.config import load_config
@@ -295,22 +320,11 @@ def main() -> int:
     print(f"console benchmark: scenario default, {args.duration:.0f} s per phase, "
           f"first {args.warmup:.0f} s left out; load average {os.getloadavg()[0]:.1f}")
 
-    # 1. lru run alone ------------------------------------------------------------------
-    receiver = TelegramReceiver()
-    t0 = time.monotonic()
-    report = run_live(load_config(), simulate="default", duration_s=args.duration,
-                      targets=[receiver.target], status_stream=None, keep_latencies=True)
-    alone = receiver.stop()
-    lat = np.asarray(report.scan_latency_s)
-    lat = lat[int(len(lat) * min(1.0, args.warmup / args.duration)):]
-    jitter_alone = single_period_jitter(alone, t_from=t0 + args.warmup)
-    print("1. lru run alone")
-    print(f"   scan -> telegram    : {percentiles(lat)}")
-    print(f"   output jitter       : {percentiles(jitter_alone)}")
-
-    # 2. the console under load ------------------------------------------------------------
+    # 1 and 2, paired: `lru run` alone and the console under load in alternating rounds
+    # (A B, then B A, ...), so that a machine whose load drifts shifts both sides alike;
+    # the figure is each round's difference. ------------------------------------------------
     work = Path(tempfile.mkdtemp(prefix="lru-bench-console-"))
-    receiver = TelegramReceiver()
+    receiver = TelegramReceiver()  # the console's telegrams, all rounds
     config = work / "console.toml"
     config.write_text(f"""
 [console]
@@ -321,32 +335,81 @@ kind = "json"
 host = "127.0.0.1"
 port = {receiver.port}
 """)
-    console = Console(config).start()
-    first = console.wait(lambda s: s.get("link") == "ATTACHED" and s.get("status") == "OK",
-                         180.0)
-    if first is None:
-        print("   the console never reached status OK; stopping", file=sys.stderr)
-        console.stop()
-        receiver.stop()
-        return 1
+    scanners = tuple(load_config().drivers.live.scanners) or ("horizontal", "vertical")
+
+    def alone_phase() -> dict:
+        rx = TelegramReceiver()
+        t0 = time.monotonic()
+        report = run_live(load_config(), simulate="default", duration_s=args.duration,
+                          targets=[rx.target], status_stream=None, keep_latencies=True)
+        got = rx.stop()
+        lat = np.asarray(report.scan_latency_s)
+        lat = lat[int(len(lat) * min(1.0, args.warmup / args.duration)):]
+        return {"scan": lat, "jitter": single_period_jitter(got, t_from=t0 + args.warmup)}
+
+    def console_phase() -> tuple[Console, dict] | None:
+        con = Console(config).start()
+        up = con.wait(lambda s: s.get("link") == "ATTACHED" and s.get("status") == "OK", 180.0)
+        if up is None:
+            print("   the console never reached status OK; stopping", file=sys.stderr)
+            con.stop()
+            return None
+        port = con.get("/scene").get("viser_port")
+        time.sleep(args.warmup)
+        t_from = time.monotonic()
+        got = run_load(con.url, port, 5, 20.0, args.duration, scanners).get()
+        got.update(t_from=t_from, t_to=time.monotonic(), status=con.get("/status"),
+                   first=up, viser_port=port,
+                   scan=np.asarray(got["scan_latencies"], dtype=float))
+        return con, got
+
+    rounds: list[tuple[dict, dict]] = []
+    console = None
+    for k in range(args.rounds):
+        order = ("alone", "console") if k % 2 == 0 else ("console", "alone")
+        a = b = None
+        for side in order:
+            if side == "alone":
+                a = alone_phase()
+            else:
+                out = console_phase()
+                if out is None:
+                    receiver.stop()
+                    return 1
+                console, b = out
+                if side != order[-1] or k < args.rounds - 1:
+                    console.stop()  # no console beside a later `lru run` alone
+                    console = None
+        rounds.append((a, b))
+    if console is None:  # the last round ended alone: a console for what follows
+        console = Console(config).start()
+        if console.wait(lambda s: s.get("link") == "ATTACHED" and s.get("status") == "OK",
+                        180.0) is None:
+            print("   the console never reached status OK; stopping", file=sys.stderr)
+            console.stop()
+            receiver.stop()
+            return 1
+    first = console.get("/status")
     rt_pid = first["rt_pid"]
     viser_port = console.get("/scene").get("viser_port")
-    time.sleep(args.warmup)
-    t_load = time.monotonic()
-    load = run_load(console.url, viser_port, 5, 20.0, args.duration).get()
-    status = console.get("/status")
-    print("2. lru console, 5 stream clients, REST poller 20 req/s, "
+    load = rounds[-1][1]
+    status = load["status"]
+    print("1. lru run alone and 2. lru console with 5 stream clients, REST poller 20 req/s, "
           + (f"1 viser client ({load['viser_messages']} scene messages)" if viser_port else
-             "no viser client (backend/scene is not on this branch)"))
-    print(f"   scan -> telegram p99: {_scan_p99(status)} (real-time process, last 2,000 scans)")
-    # the receiver keeps going; the jitter of the loaded window:
-    loaded_until = time.monotonic()
+             "no viser client") + f"; {args.rounds} rounds, alternating order")
+    for k, (a, b) in enumerate(rounds):
+        print(f"   round {k + 1} alone  : scan -> telegram {percentiles(a['scan'])}")
+        print(f"   round {k + 1} console: scan -> telegram {percentiles(b['scan'])} "
+              f"(scan-updated frames one stream client saw)")
+    print(f"   last round, real-time process's own window: {_scan_p99(status)}")
+    print(f"   priority: {status.get('priority')}")
     stream = status.get("stream", {})
     print(f"   stream, arrival -> sent    : p50 {stream.get('latency_p50_ms') or float('nan'):.3f}"
           f" ms  p99 {stream.get('latency_p99_ms') or float('nan'):.3f} ms (console, recent)")
     print(f"   stream, arrival -> received: {percentiles(load['latencies'])}")
     print(f"   stream frames per client   : {sorted(load['counts'])}, disconnects "
-          f"{load['disconnects']}, dropped by slow slots {stream.get('frames_dropped')}")
+          f"{load['disconnects']} (connect failures {load['connect_failures']}), dropped by "
+          f"slow slots {stream.get('frames_dropped')}")
     print(f"   REST: {load['polled_ok']} ok, {load['polled_bad']} failed")
 
     # 3. fifty clients -----------------------------------------------------------------------
@@ -398,26 +461,33 @@ port = {receiver.port}
         print(f"   telegrams {len(soaked)}, sequence gaps {sequence_gaps(soaked)}, longest "
               f"gap {_max_gap_ms(got, t_soak, time.monotonic()) or float('nan'):.1f} ms")
         print(f"   stream: frames per client {sorted(soak['counts'])}, disconnects "
-              f"{soak['disconnects']}, viser disconnects {soak.get('viser_disconnects')}; "
+              f"{soak['disconnects']} (connect failures {soak['connect_failures']}), viser "
+              f"disconnects {soak.get('viser_disconnects')}; "
               f"REST {soak['polled_ok']} ok, {soak['polled_bad']} failed")
         print(f"   real-time pid {after.get('rt_pid')} (soak started with {rt_now}), link "
               f"{after.get('link')}, restarts {after.get('restarts')}, outputs dropped "
               f"{after.get('outputs_dropped')}, channel dropped {after.get('channel_dropped')}")
     else:
         got = receiver.stop()
-    jitter_console = single_period_jitter(
-        [r for r in got if t_load <= r[0] <= loaded_until], t_from=t_load)
-    print(f"   (2) output jitter under load: {percentiles(jitter_console)}")
-    scan_console = [sc["latency_p99_ms"] for sc in status.get("sensors", {}).values()
-                    if sc.get("kind") == "scanner" and sc.get("latency_p99_ms") is not None]
-    a_scan = float(np.percentile(lat, 99) * 1e3) if lat.size else float("nan")
-    c_scan = max(scan_console) if scan_console else float("nan")
-    a_jit = float(np.percentile(jitter_alone, 99) * 1e3) if jitter_alone.size else float("nan")
-    c_jit = (float(np.percentile(jitter_console, 99) * 1e3) if jitter_console.size
-             else float("nan"))
-    print("side by side (p99, ms)      lru run alone   console+load   difference")
-    print(f"  scan -> telegram          {a_scan:13.3f}  {c_scan:13.3f}  {c_scan - a_scan:+10.3f}")
-    print(f"  output jitter             {a_jit:13.3f}  {c_jit:13.3f}  {c_jit - a_jit:+10.3f}")
+
+    def p99(values) -> float:
+        values = np.asarray(values, dtype=float)
+        return float(np.percentile(values, 99) * 1e3) if values.size else float("nan")
+
+    for b in (r[1] for r in rounds):
+        b["jitter"] = single_period_jitter(
+            [r for r in got if b["t_from"] <= r[0] <= b["t_to"]], t_from=b["t_from"])
+    print("paired rounds (p99, ms)     lru run alone   console+load   difference")
+    diffs: dict[str, list[float]] = {"scan": [], "jitter": []}
+    for k, (a, b) in enumerate(rounds):
+        for key, label in (("scan", "scan -> telegram"), ("jitter", "output jitter")):
+            pa, pb = p99(a[key]), p99(b[key])
+            diffs[key].append(pb - pa)
+            print(f"  {k + 1}: {label:22s} {pa:13.3f}  {pb:13.3f}  {pb - pa:+10.3f}")
+    for key, label in (("scan", "scan -> telegram"), ("jitter", "output jitter")):
+        d = np.asarray(diffs[key])
+        print(f"  difference, {label}: median {np.median(d):+.3f} ms, worst {d.max():+.3f} ms "
+              f"over {d.size} rounds (target +0.5 ms)")
     print(f"   telegram gap around the web kill: "
           f"{_max_gap_ms(got, t_kill - 1.0, t_kill + 2.0) or float('nan'):.1f} ms; "
           f"around the real-time kill: "

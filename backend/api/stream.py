@@ -215,6 +215,11 @@ class StreamHub:
         if kind == "scene":
             self._encode_scene_later(payload)
             return
+        if kind == "output":
+            # Encoded here, once for every client and off the event loop.
+            frame = Frame("pose", payload, payload.get("t_arrival_monotonic"))
+            frame.text()
+            kind, payload = "frames", [frame]
         try:
             loop.call_soon_threadsafe(self._publish, kind, payload)
         except RuntimeError:  # loop closed during shutdown
@@ -255,9 +260,7 @@ class StreamHub:
 
     # on the loop ---------------------------------------------------------------------------
     def _publish(self, kind: str, payload: Any) -> None:
-        if kind == "output":
-            frames = [Frame("pose", payload, payload.get("t_arrival_monotonic"))]
-        elif kind == "scene_frames":
+        if kind in ("frames", "scene_frames"):
             frames = payload
         elif kind == "event":
             frames = [Frame("events", {"type": "lru.event", **payload})]

@@ -40,16 +40,14 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from lru_core.live.control import CommandRefused
 from lru_core.live.events import LiveEvent, utc_now
 from lru_core.live.status import LatencyStats, RateMeter
-from lru_core.projection import PLANE_AXES
-from lru_core.telegrams import json_state
 
 from .channel import PROTOCOL_VERSION, ChannelServer, encode_frame
-from .scene_frame import SceneFrame, map_geometry_l, scanner_scene, scene_to_body
+from .output_frame import output_body
+from .priority import renice_threads
+from .scene_frame import raw_scanner_body
 
 log = logging.getLogger("backend.core.realtime")
 
@@ -86,8 +84,10 @@ class Publisher:
     """Everything between the live path and the channel (see the module docstring)."""
 
     def __init__(self, session: Any, server_factory: Any, *, scene_rate_hz: float,
-                 min_free_gb: float = 0.0) -> None:
+                 min_free_gb: float = 0.0, priority: dict[str, Any] | None = None) -> None:
         self.session = session
+        self.priority = priority
+        """What :func:`~backend.core.priority.renice_threads` did (hello and status)."""
         self.scene_period_s = 1.0 / scene_rate_hz
         self.min_free_gb = min_free_gb
         self._outputs: queue.SimpleQueue[tuple] = queue.SimpleQueue()
@@ -104,6 +104,7 @@ class Publisher:
         self._started = time.monotonic()
         self._commands = ThreadPoolExecutor(max_workers=1, thread_name_prefix="rt-command")
         self._scene_sent_seq: dict[str, int] = {}
+        self._boxes_dumped: dict[str, tuple[Any, list[dict[str, Any]]]] = {}
         self.server: ChannelServer = server_factory(self._on_command, self._hello)
         self._thread = threading.Thread(target=self._run, name="rt-publisher", daemon=True)
 
@@ -177,11 +178,11 @@ class Publisher:
         except Exception:  # noqa: BLE001 - the publisher must outlive any one bad frame
             log.exception("publisher: %s failed", getattr(fn, "__name__", fn))
 
-    def _state(self, pose: Any, seq: int | None, valid: bool) -> dict[str, Any]:
-        if seq is None:
+    def _next_seq(self, seq: int | None) -> int:
+        if seq is None:  # no telegram target: the console numbers the outputs itself
             seq = self._seq
         self._seq = seq + 1
-        return json_state(pose, seq, output_enabled=valid)
+        return seq
 
     def _publish_item(self, item: tuple) -> None:
         if item[0] == "event":
@@ -202,9 +203,6 @@ class Publisher:
 
     def _publish_output(self, pose: Any, arrival: Any, sent_t: float, seq: int | None,
                         valid: bool) -> None:
-        state = self._state(pose, seq, valid)
-        state["t_arrival_monotonic"] = arrival.arrival_t
-        state["t_sent_monotonic"] = sent_t
         sample = arrival.sample
         name = getattr(sample, "scanner", None) or getattr(sample, "imu", "?")
         stats = self._latency.get(name)
@@ -213,13 +211,20 @@ class Publisher:
         stats.add(sent_t - arrival.arrival_t)
         self._out_rate.tick(sent_t)
         self.outputs_published += 1
-        self._last_state = state
-        self.server.broadcast(encode_frame("output", state))
+        if not self.server.clients:
+            self._next_seq(seq)
+            return  # nobody listens: no frame to build
+        body = output_body(pose, seq=self._next_seq(seq), valid=valid,
+                           t_arrival=arrival.arrival_t, t_sent=sent_t, trigger=name)
+        self.server.broadcast(encode_frame("output", body))
 
     def _publish_scene(self) -> None:
+        """The raw scene (see :mod:`.scene_frame`): the console places the points."""
         slots = dict(self._slots)
         if not slots or all(self._scene_sent_seq.get(n) == s.seq for n, s in slots.items()):
             return  # nothing new since the last frame
+        if not self.server.clients:
+            return
         session = self.session
         pipeline = session.runner.pipeline
         pcfg = session.config.pipeline.preprocess
@@ -227,41 +232,27 @@ class Publisher:
         if newest.pose is None:
             return
         scanners = {}
-        map_lines, map_arcs = [], []
-        boxes: dict[str, list[dict[str, Any]]] = {}
         for name, slot in slots.items():
-            box_list = tuple(pipeline.boxes(name))
-            boxes[name] = [b.model_dump(mode="json") for b in box_list]
             matcher = pipeline.matchers[name]
-            projection = matcher.projection
-            scene = scanner_scene(
-                slot.arrival.sample, slot.result, newest.pose, session.rig.scanners[name],
-                box_list, projection=projection, min_range_m=pcfg.min_range_m,
-                max_range_m=pcfg.max_range_m,
-            )
-            scanners[name] = scene
+            scanners[name] = raw_scanner_body(
+                slot.arrival.sample, slot.result, session.rig.scanners[name],
+                self._box_dicts(name, pipeline.boxes(name)), projection=matcher.projection,
+                map_kinds=slot.map_kinds, map_geometry=slot.map_geometry)
             self._scene_sent_seq[name] = slot.seq
-            if slot.map_kinds is not None and len(slot.map_kinds):
-                kept = scene.points_l[scene.point_class > 0]
-                a, b = PLANE_AXES[projection]
-                third = 3 - a - b
-                height = float(kept[:, third].mean()) if kept.size else float(
-                    newest.pose.position[third])
-                lines, arcs = map_geometry_l(slot.map_kinds, slot.map_geometry,
-                                             projection=projection, height_m=height)
-                map_lines.append(lines)
-                map_arcs.append(arcs)
-        frame = SceneFrame(
-            t=float(newest.pose.t),
-            state=json_state(newest.pose, self._seq, output_enabled=bool(
-                session.gate is None or session.gate.enabled)),
-            scanners=scanners,
-            map_lines_l=(np.concatenate(map_lines) if map_lines
-                         else np.zeros((0, 2, 3), np.float32)),
-            map_arcs_l=np.concatenate(map_arcs) if map_arcs else np.zeros((0, 7), np.float32),
-            boxes=boxes,
-        )
-        self.server.broadcast(encode_frame("scene", scene_to_body(frame)))
+        body = output_body(newest.pose, seq=self._seq, valid=bool(
+            session.gate is None or session.gate.enabled), t_arrival=newest.arrival.arrival_t,
+            t_sent=newest.arrival.arrival_t, trigger=newest.arrival.sample.scanner)
+        body.update(scanners=scanners, min_range_m=pcfg.min_range_m,
+                    max_range_m=pcfg.max_range_m)
+        self.server.broadcast(encode_frame("scene", body))
+
+    def _box_dicts(self, name: str, boxes: Any) -> list[dict[str, Any]]:
+        # The pipeline swaps in a new tuple when the boxes change: dump each tuple once.
+        cached = self._boxes_dumped.get(name)
+        if cached is None or cached[0] is not boxes:
+            cached = self._boxes_dumped[name] = (boxes, [b.model_dump(mode="json")
+                                                          for b in boxes])
+        return cached[1]
 
     def status(self, snap: Any = _ASK) -> dict[str, Any]:
         """The status dict (CONTRACT §3), without the console's ``link`` and ``restarts``;
@@ -340,6 +331,7 @@ class Publisher:
             "channel_clients": self.server.clients,
             "channel_dropped": self.server.dropped(),
             "hub_discarded": session.hub.discarded,
+            "priority": {"realtime": self.priority},
         }
 
     def _publish_status(self, snap: Any) -> None:
@@ -381,6 +373,7 @@ class Publisher:
             "recording": None if session.replay_path is None else str(session.replay_path),
             "started_utc": self.started_utc,
             "scanners": list(session.rig.scanners),
+            "priority": self.priority,
         }
 
     def _on_command(self, reply: Any, body: Any) -> None:
@@ -519,12 +512,18 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGHUP, signal.SIG_IGN)
     try:
         with session:
+            # All threads so far are the live path's (sensors, recorder); the pipeline
+            # thread is this one, and the publisher's and channel's threads inherit it.
+            priority = renice_threads(config.console.realtime_nice)
+            if config.console.realtime_nice is not None and not priority.applied:
+                log.warning("real-time priority: %s", priority.detail)
             publisher = Publisher(
                 session,
                 lambda on_command, hello: ChannelServer(state_dir / SOCKET_NAME,
                                                         on_command=on_command, hello=hello),
                 scene_rate_hz=config.console.scene.rate_hz,
                 min_free_gb=config.console.min_free_gb,
+                priority=priority.as_dict(),
             )
             holder["p"] = publisher
             publisher.start()

@@ -1,7 +1,10 @@
 """What the 3-D scene shows at one instant: each scanner's returns and detections, in L.
 
-Plain frozen dataclasses with float32 arrays, built in the real-time process at
-``console.scene.rate_hz`` and carried over the channel; the viser scene (``backend.scene``)
+Plain frozen dataclasses with float32 arrays. The real-time process sends the raw
+ingredients at ``console.scene.rate_hz`` (:func:`raw_scanner_body`: the scan's ranges, the
+pipeline's kept points and landmarks, the map; raw bytes on the channel) and the console
+places them in L (:func:`scene_from_raw`), so that the geometry's interpreter time is not
+taken from the real-time process's pipeline thread; the viser scene (``backend.scene``)
 only draws them. Every position is in the level frame L of :mod:`lru_core.frames` (fixed to
 the target), placed with the pose in ``state``.
 """
@@ -63,7 +66,7 @@ class SceneFrame:
     """The boxes in force per scanner, as ``ScanBox`` dicts."""
 
 
-# -- building (in the real-time process) ------------------------------------------------------
+# -- building (in the console, from the raw scene) -------------------------------------------
 
 
 def _to_l(points_b: np.ndarray, position: np.ndarray, r_lb: np.ndarray) -> np.ndarray:
@@ -176,49 +179,110 @@ def map_geometry_l(
     return lines.astype(np.float32), arcs.astype(np.float32)
 
 
-# -- over the channel ---------------------------------------------------------------------------
+# -- the raw scene: what the real-time process sends, built into a SceneFrame by the console ----
 
 
-def scene_to_body(frame: SceneFrame) -> dict[str, Any]:
-    """A JSON-able dict with numpy arrays (the channel carries those as raw bytes)."""
-    return {
-        "t": frame.t,
-        "state": frame.state,
-        "scanners": {
-            name: {"scanner": s.scanner, "t": s.t, "points_l": s.points_l,
-                   "point_class": s.point_class, "lines_l": s.lines_l, "arcs_l": s.arcs_l,
-                   "kept": s.kept, "dropped": s.dropped}
-            for name, s in frame.scanners.items()
-        },
-        "map_lines_l": frame.map_lines_l,
-        "map_arcs_l": frame.map_arcs_l,
-        "boxes": frame.boxes,
+class _Obj:
+    """Attribute access over a dict (the raw scene's stand-ins for scan, result, mount)."""
+
+    def __init__(self, **fields: Any) -> None:
+        self.__dict__.update(fields)
+
+
+def raw_scanner_body(scan: Any, result: Any, mount: Any, boxes: list[dict[str, Any]], *,
+                     projection: str, map_kinds: Any, map_geometry: Any) -> dict[str, Any]:
+    """One scanner's share of a raw scene (real-time side: references and a few small
+    copies; the points are placed in L by the console, :func:`scene_from_raw`)."""
+    body: dict[str, Any] = {
+        "scanner": scan.scanner, "t": float(scan.t), "ranges": np.asarray(scan.ranges),
+        "start_angle_rad": float(scan.start_angle_rad), "step_rad": float(scan.step_rad),
+        "mount_position": np.asarray(mount.position, dtype=np.float64),
+        "mount_rotation": np.asarray(mount.rotation, dtype=np.float64),
+        "boxes": boxes, "projection": projection, "result": None,
+        "map_kinds": map_kinds, "map_geometry": map_geometry,
     }
+    if result is not None:
+        views = result.landmarks
+        ends = np.zeros((len(views), 2, 3))
+        radius = np.zeros(len(views))
+        for i, lm in enumerate(views):
+            pts = np.asarray(lm.points_body, dtype=np.float64).reshape(-1, 3)
+            ends[i, : pts.shape[0]] = pts[:2]
+            radius[i] = lm.radius
+        body["result"] = {
+            "points_levelled_3d": np.asarray(result.points_levelled_3d, dtype=np.float64),
+            "labels": np.asarray(result.detections.labels),
+            "points_kept": int(result.points_kept), "points_dropped": int(result.points_dropped),
+            "landmark_ends": ends, "landmark_radius": radius,
+        }
+    return body
 
 
-def scene_from_body(body: dict[str, Any]) -> SceneFrame:
-    """Inverse of :func:`scene_to_body` (arrays checked for shape and dtype)."""
+_BOX_CACHE: dict[str, tuple] = {}
 
-    def arr(value: Any, dtype: Any, tail: tuple[int, ...]) -> np.ndarray:
-        out = np.asarray(value, dtype=dtype)
-        if out.ndim != 1 + len(tail) or out.shape[1:] != tail:
-            raise ValueError(f"scene array of shape {out.shape}, expected (N, *{tail})")
-        return out
 
-    scanners = {
-        name: ScannerScene(
-            scanner=s["scanner"], t=float(s["t"]),
-            points_l=arr(s["points_l"], np.float32, (3,)),
-            point_class=arr(s["point_class"], np.uint8, ()),
-            lines_l=arr(s["lines_l"], np.float32, (2, 3)),
-            arcs_l=arr(s["arcs_l"], np.float32, (7,)),
-            kept=int(s["kept"]), dropped=int(s["dropped"]),
-        )
-        for name, s in body["scanners"].items()
-    }
+def _scan_boxes(dicts: list[dict[str, Any]]) -> tuple:
+    import json
+
+    from lru_core.config.preprocess import ScanBox
+
+    key = json.dumps(dicts, sort_keys=True)
+    boxes = _BOX_CACHE.get(key)
+    if boxes is None:
+        if len(_BOX_CACHE) > 64:
+            _BOX_CACHE.clear()
+        boxes = _BOX_CACHE[key] = tuple(ScanBox.model_validate(d) for d in dicts)
+    return boxes
+
+
+def scene_from_raw(body: dict[str, Any]) -> SceneFrame:
+    """The :class:`SceneFrame` of a raw scene (console side): ``body`` has ``state`` (the
+    pose's ``lru.state`` dict), ``pose`` (a :class:`~lru_core.types.Pose` the points are
+    placed with), the range limits and ``scanners`` of :func:`raw_scanner_body` dicts."""
+    from lru_core.projection import PLANE_AXES
+
+    pose = body["pose"]
+    scanners: dict[str, ScannerScene] = {}
+    map_lines, map_arcs = [], []
+    boxes: dict[str, list[dict[str, Any]]] = {}
+    for name, raw in body["scanners"].items():
+        boxes[name] = list(raw["boxes"])
+        projection = raw["projection"]
+        result = None
+        if raw["result"] is not None:
+            r = raw["result"]
+            views = tuple(
+                _Obj(points_body=ends[:1] if rad > 0.0 else ends, radius=float(rad))
+                for ends, rad in zip(np.asarray(r["landmark_ends"]).reshape(-1, 2, 3),
+                                     np.asarray(r["landmark_radius"]).reshape(-1)))
+            result = _Obj(points_levelled_3d=np.asarray(r["points_levelled_3d"]).reshape(-1, 3),
+                          detections=_Obj(labels=np.asarray(r["labels"])),
+                          points_kept=int(r["points_kept"]),
+                          points_dropped=int(r["points_dropped"]), landmarks=views)
+        scan = _Obj(scanner=str(raw["scanner"]), t=float(raw["t"]),
+                    ranges=np.asarray(raw["ranges"]),
+                    start_angle_rad=float(raw["start_angle_rad"]),
+                    step_rad=float(raw["step_rad"]))
+        mount = _Obj(position=np.asarray(raw["mount_position"], dtype=np.float64),
+                     rotation=np.asarray(raw["mount_rotation"], dtype=np.float64))
+        scene = scanner_scene(scan, result, pose, mount, _scan_boxes(raw["boxes"]),
+                              projection=projection, min_range_m=float(body["min_range_m"]),
+                              max_range_m=float(body["max_range_m"]))
+        scanners[name] = scene
+        kinds = raw.get("map_kinds")
+        if kinds is not None and len(kinds):
+            kept = scene.points_l[scene.point_class > 0]
+            a, b = PLANE_AXES[projection]
+            third = 3 - a - b
+            height = float(kept[:, third].mean()) if kept.size else float(
+                pose.position[third])
+            lines, arcs = map_geometry_l(kinds, raw["map_geometry"], projection=projection,
+                                         height_m=height)
+            map_lines.append(lines)
+            map_arcs.append(arcs)
     return SceneFrame(
-        t=float(body["t"]), state=dict(body["state"]), scanners=scanners,
-        map_lines_l=arr(body["map_lines_l"], np.float32, (2, 3)),
-        map_arcs_l=arr(body["map_arcs_l"], np.float32, (7,)),
-        boxes={k: list(v) for k, v in body["boxes"].items()},
+        t=float(pose.t), state=body["state"], scanners=scanners,
+        map_lines_l=np.concatenate(map_lines) if map_lines else _f32((0, 2, 3)),
+        map_arcs_l=np.concatenate(map_arcs) if map_arcs else _f32((0, 7)),
+        boxes=boxes,
     )

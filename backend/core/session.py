@@ -27,9 +27,12 @@ from pathlib import Path
 from typing import Any, Literal
 
 from lru_core.config import LruConfig, config_to_toml
+from lru_core.telegrams import json_state
 
+from .output_frame import pose_from_body, state_from_body
+from .priority import renice_threads
 from .realtime import SOCKET_NAME
-from .scene_frame import SceneFrame, scene_from_body
+from .scene_frame import SceneFrame, scene_from_raw
 from .supervisor import Supervisor, default_env, realtime_alive
 
 log = logging.getLogger(__name__)
@@ -133,6 +136,13 @@ class ConsoleSession:
         self._stale = False
         self._watchdog_stop = threading.Event()
         self.supervisor: Supervisor | None = None
+        self.web_priority: dict[str, Any] | None = None
+        self._raw_scene: Any = None
+        self.scenes_skipped = 0
+        """Raw scenes replaced by a newer one before they were built."""
+        self._scene_thread: threading.Thread | None = None
+        self._scene_wake = threading.Event()
+        """What lowering this process's priority did (None: not needed, or not yet)."""
 
     # -- lifecycle ----------------------------------------------------------------------------
     @property
@@ -230,6 +240,10 @@ class ConsoleSession:
             status["output_enabled"] = False if link == "LOST" else status.get(
                 "output_enabled", False)
         status.setdefault("source", self.source.kind)
+        realtime = (status.get("priority") or {}).get("realtime")
+        if realtime is None and self._hello is not None:
+            realtime = self._hello.get("priority")
+        status["priority"] = {"realtime": realtime, "web": self.web_priority}
         return status
 
     def recent_events(self) -> list[dict[str, Any]]:
@@ -307,17 +321,18 @@ class ConsoleSession:
             self._stale = False
             self._on_link("ATTACHED")  # a hung real-time process came back
         if kind == "output":
+            try:
+                body = state_from_body(body)
+            except (KeyError, TypeError, ValueError) as err:
+                log.warning("bad output frame: %s", err)
+                return
             self._state = body
         elif kind == "status":
             with self._lock:
                 self._status = body
         elif kind == "scene":
-            try:
-                body = scene_from_body(body)
-            except (KeyError, TypeError, ValueError) as err:
-                log.warning("bad scene frame: %s", err)
-                return
-            self._scene = body
+            self._build_scene_later(body)
+            return
         elif kind == "event":
             with self._lock:
                 self._events.append(body)
@@ -329,10 +344,63 @@ class ConsoleSession:
             return
         elif kind == "hello":
             self._hello = body
+            self._lower_web_priority(body.get("priority"))
             return
         else:
             return
         self._notify(kind, body)
+
+    def _build_scene_later(self, raw: Any) -> None:
+        """Raw scenes are placed in L on a thread of their own (a millisecond or so of
+        numpy), not on the channel thread the outputs come by; latest only: one that
+        arrives while the previous is being built replaces the one waiting."""
+        with self._lock:
+            waiting, self._raw_scene = self._raw_scene, raw
+            if self._scene_thread is None or not self._scene_thread.is_alive():
+                self._scene_thread = threading.Thread(target=self._scene_loop,
+                                                      name="console-scene", daemon=True)
+                self._scene_thread.start()
+        if waiting is not None:
+            self.scenes_skipped += 1
+        self._scene_wake.set()
+
+    def _scene_loop(self) -> None:
+        while not self._watchdog_stop.is_set():
+            if not self._scene_wake.wait(1.0):
+                continue
+            self._scene_wake.clear()
+            with self._lock:
+                raw, self._raw_scene = self._raw_scene, None
+            if raw is None:
+                continue
+            try:
+                pose = pose_from_body(raw)
+                raw["pose"] = pose
+                raw["state"] = json_state(pose, int(raw["seq"]),
+                                          output_enabled=bool(raw["valid"]))
+                frame = scene_from_raw(raw)
+            except Exception as err:  # noqa: BLE001 - a bad frame must not end the thread
+                log.warning("bad scene frame: %s: %s", type(err).__name__, err)
+                continue
+            self._scene = frame
+            self._notify("scene", frame)
+
+    def _lower_web_priority(self, realtime: dict[str, Any] | None) -> None:
+        """If the real-time process could not raise its priority, lower ours (once; see
+        :mod:`.priority`), sparing the supervisor's thread and this channel thread so that
+        a real-time process spawned later starts at the default niceness."""
+        fallback = self.config.console.web_nice_fallback
+        if (self.web_priority is not None or fallback is None or not realtime
+                or realtime.get("requested") is None or realtime.get("applied")):
+            return
+        sup = self.supervisor
+        spare = {threading.get_native_id()}
+        if sup is not None and sup.native_id is not None:
+            spare.add(sup.native_id)
+        self.web_priority = renice_threads(fallback, exclude=spare).as_dict()
+        log.warning("the real-time process runs at the default priority (%s); the web "
+                    "process lowered its own: %s", realtime.get("detail"),
+                    self.web_priority["detail"])
 
     def _notify(self, kind: str, payload: Any) -> None:
         with self._lock:

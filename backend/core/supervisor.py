@@ -221,6 +221,11 @@ class Supervisor:
                  " ".join(self.argv))
 
     @property
+    def native_id(self) -> int | None:
+        """The supervisor thread's native id (the thread that spawns real-time processes)."""
+        return self._thread.native_id
+
+    @property
     def pid(self) -> int | None:
         return None if self.process is None else self.process.pid
 

@@ -111,6 +111,21 @@ class ConsoleConfig(StrictModel):
     max_body_bytes: int = Field(
         65_536, ge=1024, description="Requests with a larger body are refused with 413."
     )
+    realtime_nice: int | None = Field(
+        -10, ge=-20, le=19,
+        description=(
+            "Niceness the real-time process asks for, for all its threads (Linux; negative "
+            "needs root or CAP_SYS_NICE). Refused, it says so in /status `priority` and the "
+            "web process lowers itself to web_nice_fallback instead. Null: leave both as is."
+        ),
+    )
+    web_nice_fallback: int | None = Field(
+        5, ge=0, le=19,
+        description=(
+            "Niceness the web process takes when the real-time process could not raise its "
+            "own priority (raising niceness is always allowed). Null: never."
+        ),
+    )
     auth: ConsoleAuthConfig = ConsoleAuthConfig()
     output: ConsoleOutputConfig = ConsoleOutputConfig()
     scene: ConsoleSceneConfig = ConsoleSceneConfig()

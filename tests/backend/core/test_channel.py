@@ -21,7 +21,6 @@ from backend.core.channel import (
     decode_payload,
     encode_frame,
 )
-from backend.core.scene_frame import SceneFrame, ScannerScene, scene_from_body, scene_to_body
 from backend.core.supervisor import Supervisor
 
 from tests.helpers.realtime import wait_for
@@ -41,17 +40,62 @@ def test_frames_round_trip_with_arrays_and_bad_frames_are_refused() -> None:
             decode_payload(bad)
 
 
-def test_scene_frame_survives_the_channel() -> None:
-    scanner = ScannerScene("horizontal", 1.5, np.ones((3, 3), np.float32),
-                           np.array([0, 1, 2], np.uint8), np.zeros((1, 2, 3), np.float32),
-                           np.zeros((2, 7), np.float32), kept=2, dropped=1)
-    frame = SceneFrame(2.0, {"type": "lru.state", "seq": 4}, {"horizontal": scanner},
-                       boxes={"horizontal": [{"kind": "include"}]})
-    kind, body = decode_payload(encode_frame("scene", scene_to_body(frame))[4:])
-    back = scene_from_body(body)
-    assert back.scanners["horizontal"].kept == 2 and back.state["seq"] == 4
-    assert np.array_equal(back.scanners["horizontal"].point_class, [0, 1, 2])
-    assert back.map_lines_l.shape == (0, 2, 3) and back.boxes == frame.boxes
+def test_the_scene_the_console_builds_from_a_raw_scene_is_the_direct_one() -> None:
+    """The real-time process sends the raw scene (ranges, kept points, landmarks, map) and
+    the console places it in L: the same points, classes, detections and map as placing
+    them directly, and the pose survives the channel bit for bit."""
+    from types import SimpleNamespace as NS
+
+    from backend.core.output_frame import output_body, pose_from_body
+    from backend.core.scene_frame import map_geometry_l, raw_scanner_body, scanner_scene, \
+        scene_from_raw
+    from lru_core.config.preprocess import ScanBox
+    from lru_core.icp import KIND_LINE
+    from lru_core.telegrams import json_state
+    from lru_core.types import Mount, Pose, PoseStatus
+
+    rng = np.random.default_rng(7)
+    n = 361
+    scan = NS(scanner="horizontal", t=3.25, ranges=rng.uniform(0.0, 40.0, n).astype(np.float32),
+              start_angle_rad=-np.pi / 2, step_rad=np.pi / (n - 1))
+    kept = rng.normal(10.0, 2.0, (40, 3))
+    labels = np.where(np.arange(40) % 3 == 0, -1, 1)
+    landmarks = (NS(points_body=np.array([[8.0, 1.0, 0.2], [9.0, -2.0, 0.2]]), radius=0.0),
+                 NS(points_body=np.array([[12.0, 3.0, 0.2]]), radius=0.4))
+    result = NS(points_levelled_3d=kept, detections=NS(labels=labels), points_kept=40,
+                points_dropped=300, landmarks=landmarks)
+    pose = Pose(t=3.3, position=np.array([0.1, -0.2, 0.3]), rpy=np.array([0.01, -0.02, 0.3]),
+                velocity=np.array([0.5, 0.0, 0.1]), angular_rate=np.array([0.0, 0.01, 0.0]),
+                covariance=np.diag(rng.uniform(1e-4, 1e-2, 6)), status=PoseStatus.OK,
+                unmeasured=frozenset({5}))
+    mount = Mount(position=np.array([1.0, 0.0, 2.0]), rpy=np.array([0.0, 0.05, 0.1]))
+    boxes = (ScanBox(), ScanBox(kind="exclude", x_min_m=8.0, x_max_m=9.0))
+    kinds = np.array([KIND_LINE, 1 - KIND_LINE])
+    geometry = rng.normal(0.0, 3.0, (2, 7))
+
+    raw = output_body(pose, seq=17, valid=False, t_arrival=1.0, t_sent=1.0, trigger="h")
+    raw.update(min_range_m=0.5, max_range_m=30.0, scanners={"horizontal": raw_scanner_body(
+        scan, result, mount, [b.model_dump(mode="json") for b in boxes], projection="xy",
+        map_kinds=kinds, map_geometry=geometry)})
+    kind, body = decode_payload(encode_frame("scene", raw)[4:])
+    assert kind == "scene"
+    back = pose_from_body(body)
+    assert back.t == pose.t and back.unmeasured == pose.unmeasured
+    assert np.array_equal(back.covariance, pose.covariance) and np.array_equal(back.rpy, pose.rpy)
+    body.update(pose=back, state=json_state(back, 17, output_enabled=False))
+    frame = scene_from_raw(body)
+
+    direct = scanner_scene(scan, result, pose, mount, boxes, projection="xy", min_range_m=0.5,
+                           max_range_m=30.0)
+    got = frame.scanners["horizontal"]
+    for name in ("points_l", "point_class", "lines_l", "arcs_l"):
+        assert np.array_equal(getattr(got, name), getattr(direct, name)), name
+    assert (got.kept, got.dropped) == (40, 300) and got.lines_l.shape == (1, 2, 3)
+    assert got.arcs_l.shape == (1, 7) and frame.state["output_enabled"] is False
+    height = float(direct.points_l[direct.point_class > 0][:, 2].mean())
+    lines, arcs = map_geometry_l(kinds, geometry, projection="xy", height_m=height)
+    assert np.array_equal(frame.map_lines_l, lines) and np.array_equal(frame.map_arcs_l, arcs)
+    assert frame.boxes == {"horizontal": [b.model_dump(mode="json") for b in boxes]}
 
 
 def test_a_slow_reader_loses_frames_and_delays_no_one(tmp_path) -> None:

@@ -64,6 +64,9 @@ def test_every_output_arrives_in_sequence_as_the_json_telegram_has_it(console) -
     assert seqs == list(range(seqs[0], seqs[0] + len(seqs)))  # none lost on the channel
     assert all(p["type"] == "lru.state" and "t_arrival_monotonic" in p for p in outputs)
     assert all(p["t_arrival_monotonic"] <= p["t_sent_monotonic"] for p in outputs)
+    # Which sample each output follows: every scanner's scan-updated poses and the IMU's.
+    triggers = {p["trigger"] for p in outputs}
+    assert set(session.hello()["scanners"]) < triggers and len(triggers) == 3, triggers
     # The sink's thread may lag on a loaded machine: wait until it has the last one.
     last = seqs[-1]
     wait_for(lambda: any(json.loads(d)["seq"] >= last for d in sinks["json"].since(t0)), 10.0)
@@ -78,6 +81,11 @@ def test_status_carries_the_contract_fields(console) -> None:
     session, _, frames, _ = console
     status = session.status()
     assert STATUS_KEYS <= set(status)
+    realtime = status["priority"]["realtime"]
+    assert realtime["requested"] == -10  # console.realtime_nice
+    # Granted (root, CAP_SYS_NICE) or refused and then the web process lowered itself.
+    assert realtime["applied"] == (realtime["nice"] == -10)
+    assert realtime["applied"] or status["priority"]["web"]["requested"] == 5
     assert status["link"] == "ATTACHED" and status["source"] == "simulate"
     assert status["rt_pid"] == session.hello()["rt_pid"] != os.getpid()
     assert set(status["sensors"]) == {"horizontal", "vertical", "imu"}

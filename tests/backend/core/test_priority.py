@@ -1,0 +1,65 @@
+"""CPU priority: a real-time process that could not raise its own priority makes the web
+process lower its own threads instead, sparing the thread real-time processes are spawned
+from (their niceness is inherited). Run in a child process: niceness, once raised, cannot
+always be lowered again."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[3]
+
+CHILD = textwrap.dedent("""
+    import json, os, sys, threading, time
+    from backend.core.session import ConsoleSession, SourceSpec
+    from lru_core.config import load_config
+
+    def nice(tid):
+        return os.getpriority(os.PRIO_PROCESS, tid)
+
+    session = ConsoleSession(load_config(), source=SourceSpec("simulate", scenario="default"),
+                             state_dir=sys.argv[1])
+    worker = threading.Thread(target=time.sleep, args=(3.0,), daemon=True)
+    worker.start()
+    main = threading.get_native_id()
+    seen = {}
+
+    def channel_thread(hello, key):  # hellos come on the channel thread
+        session._on_frame("hello", hello)
+        seen[key] = nice(threading.get_native_id())
+
+    granted = {"requested": -10, "applied": True, "nice": -10, "detail": "granted"}
+    refused = {"requested": -10, "applied": False, "nice": 0, "detail": "refused"}
+    for hello, key in (({"priority": granted}, "granted"), ({"priority": refused}, "refused"),
+                       ({"priority": refused}, "again")):
+        t = threading.Thread(target=channel_thread, args=(hello, key))
+        t.start()
+        t.join()
+        seen[key + "_main"] = nice(main)
+        seen[key + "_worker"] = nice(worker.native_id)
+    seen["web"] = session.status()["priority"]["web"]
+    print(json.dumps(seen))
+""")
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="per-thread niceness is Linux's")
+def test_the_web_process_lowers_itself_only_when_the_realtime_priority_was_refused(
+        tmp_path) -> None:
+    out = subprocess.run([sys.executable, "-c", CHILD, str(tmp_path)], cwd=REPO,
+                         capture_output=True, text=True, timeout=120, check=True)
+    seen = json.loads(out.stdout.strip().splitlines()[-1])
+    base = seen["granted"]
+    assert seen["granted_main"] == seen["granted_worker"] == base  # granted: nothing to do
+    fallback = 5  # console.web_nice_fallback
+    assert seen["refused_main"] == seen["refused_worker"] == fallback
+    assert seen["refused"] == base  # the channel thread is spared
+    # Once only: the second refusal changes nothing (2 threads: the main one and the worker).
+    assert seen["again_main"] == fallback
+    assert seen["web"] == {"requested": 5, "applied": True, "nice": 5,
+                           "detail": "niceness 5 on 2 threads"}
