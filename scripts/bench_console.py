@@ -79,12 +79,12 @@ async def _load(url: str, viser_port: int | None, n_ws: int, poll_hz: float,
         n = 0
         while time.monotonic() < end:
             try:
-                async with websockets.connect(ws_url, max_size=None, open_timeout=30.0) as ws:
-                    while time.monotonic() < end:
-                        try:
-                            msg = await asyncio.wait_for(ws.recv(), timeout=1.0)
-                        except asyncio.TimeoutError:
-                            continue
+                async with websockets.connect(ws_url, max_size=None, open_timeout=30.0) as ws, \
+                        asyncio.timeout(max(0.0, end - time.monotonic())):
+                    # One deadline for the whole read loop: a wait_for per message costs
+                    # the client more than the message does, and a client that falls behind
+                    # reads stale frames from its socket buffer (counted as stream latency).
+                    async for msg in ws:
                         now = time.monotonic()
                         frame = json.loads(msg)
                         if frame.get("t_arrival_monotonic") is not None:
@@ -93,9 +93,14 @@ async def _load(url: str, viser_port: int | None, n_ws: int, poll_hz: float,
                                 scan_latencies.append(frame["t_sent_monotonic"]
                                                       - frame["t_arrival_monotonic"])
                         n += 1
+                    disconnects += 1  # the server closed the stream before the deadline
             except websockets.ConnectionClosed:
                 disconnects += 1
-            except (OSError, TimeoutError, websockets.InvalidHandshake):
+            except TimeoutError:
+                if time.monotonic() < end - 0.1:  # not the read loop's deadline: the handshake
+                    connect_failures += 1
+                    await asyncio.sleep(1.0)
+            except (OSError, websockets.InvalidHandshake):
                 connect_failures += 1
                 await asyncio.sleep(1.0)
         counts.append(n)

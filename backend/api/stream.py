@@ -2,14 +2,15 @@
 
 The session calls :meth:`StreamHub.on_channel` on its channel reader thread for every output
 (100 Hz), status, scene frame and event. That thread must not wait for anything, so it only
-hands the payload to the event loop (one ``call_soon_threadsafe`` per payload, not per
-client). There each client's slot for that channel is overwritten and the client's sender
+hands the payload to the event loop: a queue, and one ``call_soon_threadsafe`` per run of
+payloads the loop has not taken yet (not per payload, not per client). There each client's slot for that channel is overwritten and the client's sender
 task woken. A client that reads slowly is still awaiting its previous ``send`` when newer
 frames arrive; they replace each other in its slot (counted as dropped), so it gets the
 latest frame next and never holds up anyone else. The real-time process never sees any of it.
 
-A frame is encoded to JSON once, by the first client that sends it, and shared; scene frames
-(thousands of points) are built and encoded in a worker thread, off the event loop.
+A frame is encoded to JSON once and the same text goes to every client: pose frames on the
+channel reader thread as they arrive, scene frames (thousands of points) in a worker
+thread, both off the event loop; other frames by the first client that sends them.
 
 Frames (``type``): ``lru.state`` (channel ``pose``, the JSON telegram's object plus
 ``output_enabled`` and ``t_arrival_monotonic``), ``lru.status`` (``status``),
@@ -193,6 +194,9 @@ class StreamHub:
         self._status_task: asyncio.Task | None = None
         self._scene_worker = ThreadPoolExecutor(1, thread_name_prefix="stream-scene")
         self._scene_busy = threading.Lock()
+        self._handoff: deque[tuple[str, Any]] = deque()
+        self._handoff_lock = threading.Lock()
+        self._handoff_pending = False
 
     # lifecycle ----------------------------------------------------------------------------
     def start(self, loop: asyncio.AbstractEventLoop) -> None:
@@ -220,19 +224,36 @@ class StreamHub:
             frame = Frame("pose", payload, payload.get("t_arrival_monotonic"))
             frame.text()
             kind, payload = "frames", [frame]
+        self._hand_over(loop, kind, payload)
+
+    def _hand_over(self, loop: asyncio.AbstractEventLoop, kind: str, payload: Any) -> None:
+        """Queue for the loop; only the first of a run of payloads wakes it (a busy loop
+        takes a burst in one callback instead of one self-pipe wake-up per frame)."""
+        with self._handoff_lock:
+            self._handoff.append((kind, payload))
+            if self._handoff_pending:
+                return
+            self._handoff_pending = True
         try:
-            loop.call_soon_threadsafe(self._publish, kind, payload)
+            loop.call_soon_threadsafe(self._drain_handoff)
         except RuntimeError:  # loop closed during shutdown
-            pass
+            with self._handoff_lock:
+                self._handoff.clear()
+                self._handoff_pending = False
+
+    def _drain_handoff(self) -> None:
+        with self._handoff_lock:
+            items = list(self._handoff)
+            self._handoff.clear()
+            self._handoff_pending = False
+        for kind, payload in items:
+            self._publish(kind, payload)
 
     def on_event(self, event: Any) -> None:
         """Event log subscriber (any thread)."""
         loop = self._loop
         if loop is not None and self.clients:
-            try:
-                loop.call_soon_threadsafe(self._publish, "event", event.as_dict())
-            except RuntimeError:
-                pass
+            self._hand_over(loop, "event", event.as_dict())
 
     def _encode_scene_later(self, scene: Any) -> None:
         """Scene frames are large: build and encode them off the event loop, in one worker;
@@ -252,7 +273,7 @@ class StreamHub:
                 frame.text()
             loop = self._loop
             if loop is not None:
-                loop.call_soon_threadsafe(self._publish, "scene_frames", frames)
+                self._hand_over(loop, "scene_frames", frames)
         except Exception:
             log.exception("scene frame for the stream failed")
         finally:

@@ -13,10 +13,15 @@ process; its output goes to ``DIR/realtime.log``.
 
 Why the telegrams never wait for the console. The pipeline and output threads only append
 to a bounded queue (:class:`Publisher`, one C-level put) and, after each scan, swap a
-reference into a per-scanner slot. The publisher thread does the rest: the ``lru.state``
-dicts, latency statistics, the status (~5 Hz), the scene frames (``console.scene.rate_hz``)
-and the encoding; each console then has its own sender thread and bounded queue
-(:class:`~backend.core.channel.ChannelServer`). A slow or dead console loses frames; the
+reference into a per-scanner slot. The publisher thread does the rest, and as little of it
+as it can, since every bit of interpreter work here is taken from the pipeline thread under
+the GIL: latency statistics, the status (~5 Hz), each output as 49 raw floats
+(:mod:`.output_frame`: no ``lru.state`` dict, no JSON) and, at ``console.scene.rate_hz``,
+the raw scene (:func:`~.scene_frame.raw_scanner_body`: the console places the points in
+L); with no console attached it builds no frame at all. Each console then has its own
+sender thread and bounded queue (:class:`~backend.core.channel.ChannelServer`). The
+process also runs ahead of the web process on the CPU (``console.realtime_nice``,
+:mod:`.priority`). A slow or dead console loses frames; the
 live path never notices. Commands run on one command thread, each answered by an ``ack``;
 what they do to the pipeline runs on the pipeline thread between samples
 (:class:`~lru_core.live.control.LiveControl`). So does the status snapshot, 5 times a second

@@ -252,8 +252,9 @@ class ConsoleSession:
             return list(self._events)
 
     def add_listener(self, fn: Callable[[str, Any], None]) -> Callable[[], None]:
-        """``fn(kind, payload)`` on the channel reader thread for "output", "status",
-        "scene" and "event" (and "link" with the new link); must not block. Returns the
+        """``fn(kind, payload)`` on the channel reader thread for "output" (the
+        ``lru.state`` dict), "status" and "event", on the scene thread for "scene" (a
+        :class:`SceneFrame`), and "link" with the new link; must not block. Returns the
         unsubscribe function."""
         with self._lock:
             self._listeners.append(fn)

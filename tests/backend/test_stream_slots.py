@@ -100,3 +100,51 @@ def test_channels_a_client_did_not_ask_for_are_not_sent():
         return sent
 
     assert asyncio.run(main()) == ["lru.status"]
+
+
+def test_an_output_is_encoded_once_off_the_loop_for_every_client():
+    """The channel thread encodes each pose frame once; every client sends that one text."""
+    import threading
+
+    async def main():
+        hub = _hub()
+        hub.start(asyncio.get_running_loop())
+        texts: list[list[str]] = [[], [], []]
+        clients = []
+        for sent in texts:
+            async def send(text: str, sent=sent) -> None:
+                sent.append(text)
+
+            client = StreamClient(hub, frozenset({"pose"}), None, send)
+            hub.add(client)
+            clients.append(asyncio.create_task(client.run()))
+        encoded_on: list[str] = []
+        real_text = Frame.text
+
+        def spying_text(frame):
+            if frame._text is None:
+                encoded_on.append(threading.current_thread().name)
+            return real_text(frame)
+
+        Frame.text = spying_text
+        try:
+            for seq in range(3):  # the session's channel reader thread
+                worker = threading.Thread(target=hub.on_channel, name="channel-client",
+                                          args=("output", {"type": "lru.state", "seq": seq,
+                                                           "t": seq * 0.01,
+                                                           "t_arrival_monotonic": 1.0}))
+                worker.start()
+                worker.join()
+                await asyncio.sleep(0.01)
+        finally:
+            Frame.text = real_text
+        for task in clients:
+            task.cancel()
+        await hub.stop()
+        return texts, encoded_on
+
+    texts, encoded_on = asyncio.run(main())
+    assert [json.loads(t)["seq"] for t in texts[0]] == [0, 1, 2]
+    for k in range(3):  # the same str object went to every client
+        assert texts[0][k] is texts[1][k] is texts[2][k]
+    assert encoded_on == ["channel-client"] * 3  # once per frame, not on the loop
