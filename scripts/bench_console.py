@@ -53,6 +53,10 @@ from live_measure import (  # noqa: E402
 LRU = str(Path(sys.executable).with_name("lru"))
 
 
+class _Deadline(Exception):
+    """A load client's read loop reached the end of the measured window."""
+
+
 # --- load generator (a child process, so its work does not share this process's GIL) ----
 async def _load(url: str, viser_port: int | None, n_ws: int, poll_hz: float,
                 duration_s: float, scanner_names: tuple[str, ...] = ()) -> dict:
@@ -67,7 +71,12 @@ async def _load(url: str, viser_port: int | None, n_ws: int, poll_hz: float,
     scanners = set(scanner_names)
     counts: list[int] = []
     disconnects = 0
-    end = time.monotonic() + duration_s
+    # The measured window starts once every stream client is connected (or after 60 s): on
+    # a loaded machine the handshakes alone can take longer than a phase.
+    end = float("inf")
+    connected = 0
+    all_connected = asyncio.Event()
+    go = asyncio.Event()
 
     connect_failures = 0
 
@@ -75,15 +84,16 @@ async def _load(url: str, viser_port: int | None, n_ws: int, poll_hz: float,
         # A client that loses its connection counts a disconnect and connects again, so a
         # soak goes on measuring; a handshake that times out (an overloaded machine) is a
         # connect failure, not a disconnect.
-        nonlocal disconnects, connect_failures
+        nonlocal disconnects, connect_failures, connected
         n = 0
-        while time.monotonic() < end:
+
+        async def read(ws) -> None:
+            # One deadline for the whole read loop: a wait_for per message costs the client
+            # more than the message does, and a client that falls behind reads stale frames
+            # from its socket buffer (counted as stream latency).
+            nonlocal n
             try:
-                async with websockets.connect(ws_url, max_size=None, open_timeout=30.0) as ws, \
-                        asyncio.timeout(max(0.0, end - time.monotonic())):
-                    # One deadline for the whole read loop: a wait_for per message costs
-                    # the client more than the message does, and a client that falls behind
-                    # reads stale frames from its socket buffer (counted as stream latency).
+                async with asyncio.timeout(max(0.0, end - time.monotonic())):
                     async for msg in ws:
                         now = time.monotonic()
                         frame = json.loads(msg)
@@ -93,14 +103,25 @@ async def _load(url: str, viser_port: int | None, n_ws: int, poll_hz: float,
                                 scan_latencies.append(frame["t_sent_monotonic"]
                                                       - frame["t_arrival_monotonic"])
                         n += 1
+            except TimeoutError:
+                raise _Deadline from None
+
+        while time.monotonic() < end:
+            try:
+                async with websockets.connect(ws_url, max_size=None, open_timeout=30.0) as ws:
+                    if not go.is_set():
+                        connected += 1
+                        if connected >= n_ws:
+                            all_connected.set()
+                        await go.wait()
+                    await read(ws)
                     disconnects += 1  # the server closed the stream before the deadline
             except websockets.ConnectionClosed:
+
                 disconnects += 1
-            except TimeoutError:
-                if time.monotonic() < end - 0.1:  # not the read loop's deadline: the handshake
-                    connect_failures += 1
-                    await asyncio.sleep(1.0)
-            except (OSError, websockets.InvalidHandshake):
+            except _Deadline:
+                break
+            except (OSError, TimeoutError, websockets.InvalidHandshake):
                 connect_failures += 1
                 await asyncio.sleep(1.0)
         counts.append(n)
@@ -116,6 +137,7 @@ async def _load(url: str, viser_port: int | None, n_ws: int, poll_hz: float,
             async with websockets.connect(f"ws://127.0.0.1:{viser_port}/", max_size=None,
                                           open_timeout=30.0,
                                           subprotocols=[f"viser-v{viser.__version__}"]) as ws:
+                await go.wait()
                 while time.monotonic() < end:
                     try:
                         await asyncio.wait_for(ws.recv(), timeout=1.0)
@@ -130,6 +152,7 @@ async def _load(url: str, viser_port: int | None, n_ws: int, poll_hz: float,
     async def poller() -> tuple[int, int]:
         ok = bad = 0
         async with httpx.AsyncClient(base_url=url, timeout=2.0) as client:
+            await go.wait()
             k = 0
             next_t = time.monotonic()
             while time.monotonic() < end:
@@ -148,13 +171,21 @@ async def _load(url: str, viser_port: int | None, n_ws: int, poll_hz: float,
     tasks = [asyncio.create_task(stream_client(i == 0)) for i in range(n_ws)]
     poll = asyncio.create_task(poller()) if poll_hz > 0 else None
     vis = asyncio.create_task(viser_client()) if viser_port else None
+    try:
+        await asyncio.wait_for(all_connected.wait(), 60.0)
+    except TimeoutError:
+        pass  # measure with those that made it (connect failures say how many did not)
+    t_go = time.monotonic()
+    end = t_go + duration_s
+    go.set()
     await asyncio.gather(*tasks)
     polled = await poll if poll else (0, 0)
     viser_messages = await vis if vis else None
     return {"latencies": latencies, "counts": counts, "disconnects": disconnects,
             "polled_ok": polled[0], "polled_bad": polled[1], "viser_messages": viser_messages,
             "viser_disconnects": viser_disconnects if viser_port else None,
-            "connect_failures": connect_failures, "scan_latencies": scan_latencies}
+            "connect_failures": connect_failures, "scan_latencies": scan_latencies,
+            "t_go": t_go, "t_end": end}
 
 
 def _load_child(conn, *args) -> None:
@@ -361,9 +392,8 @@ port = {receiver.port}
             return None
         port = con.get("/scene").get("viser_port")
         time.sleep(args.warmup)
-        t_from = time.monotonic()
         got = run_load(con.url, port, 5, 20.0, args.duration, scanners).get()
-        got.update(t_from=t_from, t_to=time.monotonic(), status=con.get("/status"),
+        got.update(t_from=got["t_go"], t_to=got["t_end"], status=con.get("/status"),
                    first=up, viser_port=port,
                    scan=np.asarray(got["scan_latencies"], dtype=float))
         return con, got
