@@ -58,12 +58,13 @@ def current_nice() -> int | None:
         return None
 
 
-def renice_threads(nice: int | None, *, exclude: Iterable[int] = ()) -> PriorityResult:
-    """Set the niceness of every thread of this process but ``exclude`` (native ids) to
-    ``nice``; never raises (a refusal is reported in the result)."""
+def renice_threads(nice: int | None, *, exclude: Iterable[int] = (),
+                   only: int | None = None) -> PriorityResult:
+    """Set the niceness of every thread of this process but ``exclude`` (native ids), or of
+    the thread ``only``, to ``nice``; never raises (a refusal is reported in the result)."""
     if nice is None:
         return PriorityResult(None, False, current_nice(), "not asked (null in the config)")
-    tids = _threads()
+    tids = _threads() if only is None else [only]
     if not tids or not hasattr(os, "setpriority"):
         return PriorityResult(nice, False, current_nice(), "per-thread niceness needs Linux")
     skip = set(exclude)

@@ -137,12 +137,12 @@ class ConsoleSession:
         self._watchdog_stop = threading.Event()
         self.supervisor: Supervisor | None = None
         self.web_priority: dict[str, Any] | None = None
+        """What lowering this process's priority did (None: not needed, or not yet)."""
         self._raw_scene: Any = None
         self.scenes_skipped = 0
         """Raw scenes replaced by a newer one before they were built."""
         self._scene_thread: threading.Thread | None = None
         self._scene_wake = threading.Event()
-        """What lowering this process's priority did (None: not needed, or not yet)."""
 
     # -- lifecycle ----------------------------------------------------------------------------
     @property
@@ -366,6 +366,10 @@ class ConsoleSession:
         self._scene_wake.set()
 
     def _scene_loop(self) -> None:
+        lowered = self.web_priority
+        if lowered and lowered.get("applied"):
+            # Started from the (spared) channel thread: web work, so lowered like the rest.
+            renice_threads(lowered["requested"], only=threading.get_native_id())
         while not self._watchdog_stop.is_set():
             if not self._scene_wake.wait(1.0):
                 continue

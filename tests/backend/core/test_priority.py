@@ -33,6 +33,10 @@ CHILD = textwrap.dedent("""
     def channel_thread(hello, key):  # hellos come on the channel thread
         session._on_frame("hello", hello)
         seen[key] = nice(threading.get_native_id())
+        if key == "refused":  # scenes next: the scene thread starts from this spared one
+            session._on_frame("scene", {"not": "a scene"})
+            time.sleep(0.5)
+            seen["scene"] = nice(session._scene_thread.native_id)
 
     granted = {"requested": -10, "applied": True, "nice": -10, "detail": "granted"}
     refused = {"requested": -10, "applied": False, "nice": 0, "detail": "refused"}
@@ -61,5 +65,6 @@ def test_the_web_process_lowers_itself_only_when_the_realtime_priority_was_refus
     assert seen["refused"] == base  # the channel thread is spared
     # Once only: the second refusal changes nothing (2 threads: the main one and the worker).
     assert seen["again_main"] == fallback
+    assert seen["scene"] == fallback  # web work, though started from the spared thread
     assert seen["web"] == {"requested": 5, "applied": True, "nice": 5,
                            "detail": "niceness 5 on 2 threads"}
