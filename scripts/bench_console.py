@@ -12,18 +12,24 @@ bench_live_latency.py):
    scene exists, 5 WebSocket ``/stream`` clients and a REST poller at 20 req/s (``/status``
    and ``/pose`` in turn). The same two figures, plus the stream latency: sensor arrival →
    frame sent (the console's own figure in ``/status``) and → frame received by a client.
+   1 and 2 run in ``--rounds`` pairs in alternating order (1 2, 2 1, ...); the figure is
+   each pair's difference. The console's scan → telegram comes from the scan-updated frames
+   (``trigger`` a scanner) one stream client saw in the loaded window, on the real-time
+   process's clocks; a load window starts once every client is connected.
 3. 50 stream clients at once: frames each got, disconnects, the stream latency.
 4. Crash survival: SIGKILL of the web process (the longest telegram gap around it, the time a
    new console needs to re-attach) and of the real-time process (time until ``/status`` says
    LOST, until a new one is attached, the telegram gap).
-5. ``--soak-min N``: N minutes with the load of 2 connected: RSS growth of both processes,
-   telegram sequence gaps, stream disconnects.
+5. ``--soak-min N``: N minutes with the load of 2 connected: RSS, file descriptors and
+   threads of both processes (after the first minute, at the end, peak), telegram sequence
+   gaps, stream and viser disconnects.
 
-Scan latency comes from inside each process (the runner's figures in 1, the real-time
-process's per-scanner window of its last 2,000 scans in ``/status`` in 2); jitter is computed
-the same way for both, from the received telegrams alone (``single_period_jitter``).
+Scan latency comes from inside each process (the runner's figures in 1, the stream frames'
+``t_sent_monotonic − t_arrival_monotonic`` in 2; the real-time process's window of its last
+2,000 scans in ``/status`` is printed beside); jitter is computed the same way for both, from
+the received telegrams alone (``single_period_jitter``).
 
-Usage: ``.venv/bin/python scripts/bench_console.py [--duration 20] [--soak-min 0]``
+Usage: ``.venv/bin/python scripts/bench_console.py [--duration 20] [--rounds 2] [--soak-min 0]``
 """
 
 from __future__ import annotations
