@@ -52,6 +52,15 @@ class GateConfig(StrictModel):
     per_source: dict[str, SourceGateConfig] = Field(
         default_factory=dict, description="Per-scanner overrides, keyed by scanner name."
     )
+    systematic_in_gate: bool = Field(
+        True,
+        description="ESKF with laser-bias states: gate an innovation against the whole R "
+        "(white + systematic part), although the update itself uses only the white part and "
+        "lets the bias state carry the rest. The bias state starts at zero where the map was "
+        "built and is only ever trusted as far as the view has moved, while the scatter of "
+        "the scans about the state is that of the whole R: gated with the white part alone, "
+        "68 % of correct horizontal updates on issue 11's jacket failed the gate.",
+    )
     fixed_jump_m: float = Field(
         0.07, gt=0.0,
         description="Thesis rule: translation jump between consecutive laser results that "
@@ -156,6 +165,58 @@ class LaserBiasConfig(StrictModel):
         0.02, gt=0.0,
         description="The bias process steps once the view has moved this far since its last "
         "step, so that the measurements' millimetre noise does not add up to a distance, m.",
+    )
+
+
+class RecoveryConfig(StrictModel):
+    """Consistency monitoring of each scanner's updates and re-acquisition after a gate
+    lock-out (ESKF; issue 11). A lock-out: one scanner's correct measurements all fail the
+    chi-square gate because the state drifted (e.g. a gyro bias learned from two early
+    outliers turned the yaw), while another scanner keeps the status OK so that the filter
+    never coasts and the coast's re-localisation never runs."""
+
+    enabled: bool = Field(True, description="Watch for lock-outs and re-acquire (on/off).")
+    rejections_in_a_row: int = Field(
+        10, ge=2,
+        description="This many gate rejections in a row from one scanner is a lock-out (-).",
+    )
+    rejected_share: float = Field(
+        0.8, gt=0.0, le=1.0,
+        description="…or this share of one scanner's gated updates rejected within window_s "
+        "(-).",
+    )
+    window_s: float = Field(
+        2.0, gt=0.0, description="Window of the rejected share and of the NIS statistics, s."
+    )
+    min_updates_in_window: int = Field(
+        10, ge=2, description="The share counts only with at least this many updates (-)."
+    )
+    agreement_sigmas: float = Field(
+        3.0, gt=0.0,
+        description="The rejected residuals must agree with one another: per measured "
+        "direction, their RMS scatter about a quadratic trend in time is within this many "
+        "σ of R. Scattered residuals (outliers, mis-associations) are left to the gate; "
+        "residuals that move together say the state is wrong, not the scanner (-).",
+    )
+    hold_off_s: float = Field(
+        2.0, ge=0.0,
+        description="After a re-acquisition, the same scanner's next one waits this long, s.",
+    )
+    attitude_sigma_deg: float = Field(
+        2.0, gt=0.0,
+        description="σ the re-opened attitude axes get (yaw always; roll and pitch when "
+        "their rows were among the inconsistent ones), deg.",
+    )
+    position_sigma_m: float = Field(
+        0.5, gt=0.0, description="σ the re-opened position gets, m."
+    )
+    anchor_sigma_m: float = Field(
+        0.01, ge=0.0,
+        description="Added (as σ) to the scanner's map-anchor position components, whose "
+        "cross-covariance with the re-opened states is dropped, m.",
+    )
+    anchor_sigma_deg: float = Field(
+        0.05, ge=0.0, description="Likewise for the anchor's angle components, deg."
     )
 
 
@@ -276,7 +337,17 @@ class FusionConfig(StrictModel):
         "tilt look alike until the attitude changes, so this prior bounds the early roll error).",
     )
     initial_gyro_bias_sigma_deg_s: float = Field(
-        0.5, gt=0.0, description="σ of the initial (zero) gyro bias, deg/s."
+        0.15, gt=0.0,
+        description="σ of the initial (zero) gyro bias, deg/s. The BNO055 in a fusion mode "
+        "outputs offset-compensated rates (data sheet 3.6.5.3): its on-chip calibration "
+        "removes the zero-rate offset (±1 °/s raw, which is why 0.5 °/s was once used) "
+        "while it is still. What is left is the calibration's residual and the drift after "
+        "it: the real MEMS gyro log at rest in ../shared/data/imu (MPU6050, 123 s, raw "
+        "offsets 4.5 / 0.05 / 1.1 °/s) averaged over its first 2 s leaves at most "
+        "0.03 °/s against any later 10 s, per axis (scripts/gyro_bias_spread.py). 0.15 °/s "
+        "is five times that, for the temperature drift a vessel adds over hours, and covers "
+        "the simulator's 0.1 °/s draws. A looser prior lets two early wrong yaw "
+        "measurements teach the filter a gyro bias of 1–2 °/s within 0.1 s (issue 11).",
     )
 
     gate: GateConfig = Field(default_factory=GateConfig, description="Laser update gating.")
@@ -315,6 +386,10 @@ class FusionConfig(StrictModel):
         0.5, gt=0.0, description="Position σ above this → LOST, m."
     )
 
+    recovery: RecoveryConfig = Field(
+        default_factory=RecoveryConfig,
+        description="Consistency monitoring and re-acquisition after a gate lock-out.",
+    )
     relocalise_after_rejections: int = Field(
         10, ge=1,
         description="While coasting (DEGRADED), this many gate rejections in a row mean the "

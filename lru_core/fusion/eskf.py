@@ -99,6 +99,14 @@ from ..types import ImuSample, Mount, Pose, PoseMeasurement, PoseStatus
 from ._kernels import kalman_update, pose_covariance, rotate_attitude_error, split_systematic
 from ._kernels import propagate as _propagate_kernel
 from ._so3 import exp_so3, log_so3, orthonormalise, rpy_from_global_error_jacobian
+from .consistency import (
+    AXIS_NAMES,
+    REASON_COAST,
+    REASON_LOST,
+    ConsistencyMonitor,
+    FusionEvent,
+    SourceConsistency,
+)
 from .kalman import chi2_threshold
 from .interface import (
     FilterBookkeeping,
@@ -186,18 +194,20 @@ class _UpdateOutcome:
     threshold: float = math.nan
     """The chi-square gate's NIS threshold (nan when not gated)."""
 
-    def report(self, m: PoseMeasurement) -> UpdateReport:
+    def report(self, m: PoseMeasurement, event: FusionEvent | None = None) -> UpdateReport:
         return UpdateReport(
             t=m.t, source=m.source, accepted=self.accepted,
             reason="ok" if self.accepted else "chi2", mahalanobis_sq=float(self.nis),
             threshold=float(self.threshold), rows=m.z.shape[0], y=self.y, S=self.S,
+            event=event,
         )
 
 
 class _LaserUpdate:
     """One laser measurement as a history action. The first run decides it (re-localise
     first if asked, then gate and apply); a later measurement's rewind re-runs it, and then
-    it is re-applied, ungated, only if it was accepted."""
+    it is re-applied, ungated, only if it was accepted (after the same re-localisation, so
+    that a rewind re-opens the covariance it was applied with)."""
 
     def __init__(
         self,
@@ -221,6 +231,8 @@ class _LaserUpdate:
                 self._relocalise()
             self.outcome = self._apply(self._m, gate=self._gate, bias=self._bias)
         elif self.outcome.accepted:
+            if self._relocalise is not None:
+                self._relocalise()
             self._apply(self._m, gate=False, bias=self._bias)
 
 
@@ -282,6 +294,10 @@ class Eskf(FilterBookkeeping):
         self._anchor_slots: dict[str, int] = {}
         self._source_accepted_t: dict[str, float] = {}
         self._bias_on = c.laser_bias.enabled and c.map_anchors
+        self._monitor = ConsistencyMonitor(c.recovery)
+        self._reacquire_due: dict[str, str] = {}
+        """Scanner → reason code: its next measurement re-acquires (a lock-out was seen)."""
+        self._events: deque[FusionEvent] = deque(maxlen=256)
 
     # ------------------------------------------------------------------ properties
     @property
@@ -293,6 +309,17 @@ class Eskf(FilterBookkeeping):
     def P(self) -> NDArray[np.float64]:
         """A copy of the (15 + 12 m, 15 + 12 m) error covariance (m scanner slots)."""
         return self._P.copy()
+
+    @property
+    def events(self) -> tuple[FusionEvent, ...]:
+        """The latest recoveries (at most 256), oldest first; each also travels in the
+        :class:`~.interface.UpdateReport` of the measurement that carried it out."""
+        return tuple(self._events)
+
+    def consistency(self) -> dict[str, SourceConsistency]:
+        """Per scanner, the NIS and rejection statistics of its gated updates over the
+        recovery window (per measured direction too)."""
+        return self._monitor.summary()
 
     @property
     def anchor_slots(self) -> dict[str, int]:
@@ -355,6 +382,8 @@ class Eskf(FilterBookkeeping):
         self._offset_theta[:] = 0.0
         self._recover_until = -math.inf
         self._source_accepted_t.clear()
+        self._monitor.reset()
+        self._reacquire_due.clear()
         self._reference_pose = self._pose_at(self._t, extrapolate=0.0)
 
     def _reset_to_reference(self) -> None:
@@ -627,26 +656,78 @@ class Eskf(FilterBookkeeping):
         if self._gate.mode == "fixed_7cm" and not lost and not self._gate.fixed_jump_passes(m):
             return _rejected(m, "fixed_jump", rows=m.z.shape[0])
 
+        # A lock-out seen on this scanner's previous measurements (consistency monitor):
+        # re-open the states it points at and apply this one ungated.
+        reason: str | None = None
+        relocalise: Callable[[], None] | None = None
+        reopened: tuple[str, ...] = ()
+        axes: tuple[int, ...] = ()
+        if lost:
+            reason = REASON_LOST if self.status is PoseStatus.LOST else REASON_COAST
+            relocalise = self._relocalise
+            reopened = ("position", "velocity", "accel_bias")
+        elif m.source in self._reacquire_due:
+            reason = self._reacquire_due.pop(m.source)
+            axes = self._monitor.inconsistent_axes(m.source)
+            reopened = self._reacquired_states(m.source, axes)
+
+            def relocalise() -> None:
+                self._reacquire(m.source, axes)
+
         before_p, before_R = self._output_state(now)
         state_p_before = self._x.p.copy()
         update = _LaserUpdate(
             self._apply, m, bias=self._bias_terms(m),
-            gate=self._gate.mode == "chi2" and not lost,
-            relocalise=self._relocalise if lost else None,
+            gate=self._gate.mode == "chi2" and relocalise is None,
+            relocalise=relocalise,
         )
         if not self._at_time(m.t, update):
             return _rejected(m, "stale")
         outcome = update.outcome
         assert outcome is not None  # _at_time ran the update once
-        report = outcome.report(m)
+        if math.isfinite(outcome.threshold):
+            self._monitor.record(m.source, m.t, outcome.accepted, outcome.y, outcome.S, m.H,
+                                 m.R)
+        event = None
+        if reason is not None and outcome.accepted:
+            event = self._recovery_event(m, reason, reopened, axes)
+        report = outcome.report(m, event)
         if not outcome.accepted:
             # Rejected: the state is unchanged but the history now holds a no-op event.
             self._rejections_in_a_row += 1
+            due = self._monitor.lockout(m.source, m.t)
+            if due is not None:
+                self._reacquire_due[m.source] = due
             return report
         self._rejections_in_a_row = 0
         self._tracker.accepted(m.t)
-        self._smooth_output(m, now, coasting, before_p, before_R, state_p_before)
+        self._smooth_output(m, now, coasting or event is not None, before_p, before_R,
+                            state_p_before)
         return report
+
+    def _recovery_event(
+        self, m: PoseMeasurement, reason: str, reopened: tuple[str, ...],
+        axes: tuple[int, ...] = (),
+    ) -> FusionEvent:
+        """Book a recovery that ``m`` carried out (module docstring, "Status and recovery")."""
+        before = self._monitor.summary().get(m.source)
+        rejected = self._monitor.in_a_row(m.source)
+        self._monitor.recovered(m.source, m.t)
+        self._stats.recoveries[reason] = self._stats.recoveries.get(reason, 0) + 1
+        data: dict[str, object] = {
+            "reopened": list(reopened), "rejected_in_a_row": rejected,
+            "inconsistent_axes": [AXIS_NAMES[a] for a in axes],
+        }
+        if before is not None:
+            data["rejected_share"] = round(before.rejected_share, 3)
+            data["nis_per_axis"] = {a: round(v, 2) for a, v in before.per_axis_nis.items()}
+        event = FusionEvent(
+            t=float(m.t), kind="recovery", reason=reason, source=m.source,
+            message=f"{m.source}: re-acquired ({reason}), re-opened {', '.join(reopened)}",
+            data=data,
+        )
+        self._events.append(event)
+        return event
 
     def _rejection_reason(self, m: PoseMeasurement) -> str | None:
         """Why ``m`` cannot be applied at all (see :attr:`UpdateReport.reason`), else None."""
@@ -749,6 +830,10 @@ class Eskf(FilterBookkeeping):
             return _UpdateOutcome(y=y, S=S, K=None, nis=math.nan, accepted=False)
         threshold = math.nan
         if gate:
+            if bias is not None and self.cfg.gate.systematic_in_gate:
+                # Gate with the R the scatter has: S_gate = S + (R − R_white), NIS = yᵀS_gate⁻¹y
+                S = S + (m.R - R)
+                nis = float(y @ np.linalg.solve(S, y))
             # accept if NIS ≤ χ²(p, k)
             passed, threshold = self._gate.chi2_passes(m.source, nis, m.z.shape[0])
             if not passed:
@@ -818,6 +903,51 @@ class Eskf(FilterBookkeeping):
             P[block, :] = 0.0
             P[:, block] = 0.0
             P[block, block] = np.eye(3) * var
+
+    def _reacquire(self, source: str, axes: tuple[int, ...]) -> None:
+        """After a gate lock-out of ``source`` (:mod:`.consistency`) that another scanner
+        kept from becoming a coast: re-open position and velocity, the yaw and the z gyro
+        bias (and roll, pitch with their gyro and the accelerometer biases when the locked-out
+        rows include roll or pitch: ``axes``), and loosen ``source``'s map anchor. Each
+        re-opened state forgets its correlations; a bias gets a σ that covers its learned
+        value as well as the prior (the learned value is what is suspect)."""
+        c = self.cfg
+        r = c.recovery
+        x = self._x
+        P = self._P
+        bg_prior = deg(c.initial_gyro_bias_sigma_deg_s)
+        reopen: list[tuple[int, float]] = [
+            *((int(i), r.position_sigma_m**2) for i in range(POS.start, POS.stop)),
+            *((int(i), c.initial_velocity_sigma_m_s**2) for i in range(VEL.start, VEL.stop)),
+        ]
+        gravity_axes = 3 in axes or 4 in axes
+        angles = (0, 1, 2) if gravity_axes else (2,)
+        for k in angles:
+            reopen.append((ATT.start + k, deg(r.attitude_sigma_deg) ** 2))
+            reopen.append((GYRO_BIAS.start + k, bg_prior**2 + float(x.b_g[k]) ** 2))
+        if gravity_axes:
+            ba_prior = c.initial_accel_bias_sigma_m_s2
+            for k in range(3):
+                reopen.append((ACCEL_BIAS.start + k, ba_prior**2 + float(x.b_a[k]) ** 2))
+        for i, var in reopen:
+            P[i, :] = 0.0
+            P[:, i] = 0.0
+            P[i, i] = var
+        slot = self._anchor_slots.get(source)
+        if slot is not None and slot < x.anchors.shape[0]:
+            block = anchor_block(slot)
+            loosen = np.array([r.anchor_sigma_m] * 3 + [deg(r.anchor_sigma_deg)] * 3) ** 2
+            P[block, block] += np.diag(loosen)
+
+    def _reacquired_states(self, source: str, axes: tuple[int, ...]) -> tuple[str, ...]:
+        """Names of what :meth:`_reacquire` re-opens, for the event."""
+        gravity_axes = 3 in axes or 4 in axes
+        names = ["position", "velocity"]
+        names += ["attitude", "gyro_bias", "accel_bias"] if gravity_axes else ["yaw",
+                                                                               "gyro_bias_z"]
+        if source in self._anchor_slots:
+            names.append(f"anchor:{source}")
+        return tuple(names)
 
     def _euler_step(
         self, euler: NDArray[np.float64], dt: float

@@ -23,6 +23,7 @@ from ..config.fusion import FusionConfig, GateConfig
 from ..frames import rpy_to_matrix
 from ..types import ImuSample, Mount, Pose, PoseAxis, PoseMeasurement, PoseStatus
 from .axes import GRAVITY_AXES, TRANSLATION_AXES, AxisTracker
+from .consistency import FusionEvent
 from .kalman import chi2_threshold, sigma_threshold
 
 
@@ -48,7 +49,10 @@ class UpdateReport:
     y: NDArray[np.float64] | None = None
     """(k,) innovation, m / rad (None when not computed)."""
     S: NDArray[np.float64] | None = None
-    """(k, k) innovation covariance (None when not computed)."""
+    """(k, k) innovation covariance the gate used (None when not computed)."""
+    event: FusionEvent | None = None
+    """The recovery this measurement carried out (re-acquisition after a gate lock-out, or
+    re-localisation after a coast), with its reason code; None normally."""
 
 
 @dataclass
@@ -75,6 +79,8 @@ class FilterStats:
     """On-chip Euler roll/pitch updates applied (ESKF)."""
     euler_rejected: int = 0
     """On-chip Euler updates refused by their gate (ESKF)."""
+    recoveries: dict[str, int] = field(default_factory=dict)
+    """Recoveries per reason code (:class:`~.consistency.FusionEvent`)."""
 
     @property
     def total_accepted(self) -> int:
