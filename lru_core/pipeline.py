@@ -34,6 +34,7 @@ import numpy as np
 from .config import PipelineConfig
 from .config.preprocess import ScanBox
 from .fusion import LaserOnlyKf, MotionFilter, UpdateReport, make_filter, warm_up_kernels
+from .fusion.consistency import FusionEvent
 from .scan_matching import LandmarkView, ScanMatcher, ScanMatchResult, ScanPrior
 from .types import ImuSample, LaserScan, Pose, PoseMeasurement, Rig, SensorSample
 
@@ -57,6 +58,12 @@ class PipelineOutput:
     latest_scans: Mapping[str, ScanMatchResult] = field(default_factory=dict)
     """Each scanner's most recent matching report (read-only), so that every output, at the
     IMU rate too, carries the target's current landmarks."""
+
+    @property
+    def events(self) -> tuple[FusionEvent, ...]:
+        """The recoveries the filter carried out in this step (a re-acquisition after a gate
+        lock-out, a re-localisation after a coast), each with its reason code."""
+        return tuple(u.event for u in self.updates if u.event is not None)
 
     def landmarks(self) -> tuple[LandmarkView, ...]:
         """The target's landmarks from each scanner's latest scan; ``points_body`` is in B."""

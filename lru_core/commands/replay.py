@@ -70,4 +70,6 @@ def run(args: argparse.Namespace) -> int:
         f"{result.warm_up_s:.2f} s warm-up); "
         f"{len(lu)} laser updates, median {median_ms:.2f} ms -> {args.out}"
     )
+    for event in result.events:
+        print(f"recovery at t={event.t:.2f} s ({event.reason}): {event.message}")
     return 0

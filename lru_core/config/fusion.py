@@ -369,6 +369,14 @@ class FusionConfig(StrictModel):
         "constant bias (on/off).",
     )
 
+    map_noise_in_anchor: bool = Field(
+        True,
+        description="ESKF: at a scanner's first measurement against its map, add that "
+        "measurement's R (in pose components) to the map anchor's covariance. The map is one "
+        "scan, so that scan's noise and systematic range error are frozen into it and never "
+        "average out; without this the output's σ shrinks below that offset (on/off).",
+    )
+
     # Status.
     ok_min_updates: int = Field(
         5, ge=1, description="Accepted updates after the reference before status OK (-)."

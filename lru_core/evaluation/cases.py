@@ -96,6 +96,8 @@ class CaseResult:
     rejected_updates: int
     coverage: Coverage | None = None
     """Normalised-error (|error| / σ) coverage per axis over the same outputs."""
+    recoveries: int = 0
+    """Recoveries the filter carried out (re-acquisitions after a lock-out, re-localisations)."""
 
 
 def error_pattern_variants(cases: tuple[Case, ...], count: int) -> tuple[Case, ...]:
@@ -147,6 +149,7 @@ def replay_and_score(run: SimulatedRun, config: LruConfig, label: str) -> dict[s
         "real_time_factor": result.real_time_factor,
         "rejected_updates": rejected,
         "coverage": normalised_coverage(t, position, rpy, sigma, truth),
+        "recoveries": len(result.events),
     }
 
 

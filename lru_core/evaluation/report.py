@@ -83,7 +83,8 @@ def normalised_table(results: list[CaseResult]) -> str:
     (targets ≥ 95 % and ≥ 99.5 %; σ from each output's own covariance)."""
     head = (
         "| case | config | within ±2σ % x / y / z / roll / pitch / yaw | "
-        "within ±3σ % x / y / z / roll / pitch / yaw | honest |\n|---|---|---|---|---|"
+        "within ±3σ % x / y / z / roll / pitch / yaw | honest | recoveries |\n"
+        "|---|---|---|---|---|---|"
     )
     rows = [head]
     for r in results:
@@ -96,7 +97,7 @@ def normalised_table(results: list[CaseResult]) -> str:
 
         rows.append(
             f"| {r.case.name} | {r.config_name} | {pct(2.0)} | {pct(3.0)} | "
-            f"{'yes' if r.coverage.meets_targets() else 'no'} |"
+            f"{'yes' if r.coverage.meets_targets() else 'no'} | {r.recoveries} |"
         )
     return "\n".join(rows)
 

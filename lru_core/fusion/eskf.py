@@ -217,15 +217,19 @@ class _LaserUpdate:
         bias: _BiasTerms | None,
         gate: bool,
         relocalise: Callable[[], None] | None,
+        prepare: Callable[[], None] | None = None,
     ) -> None:
         self._apply = apply
         self._m = m
         self._bias = bias
         self._gate = gate
         self._relocalise = relocalise
+        self._prepare = prepare
         self.outcome: _UpdateOutcome | None = None
 
     def __call__(self) -> None:
+        if self._prepare is not None:
+            self._prepare()
         if self.outcome is None:
             if self._relocalise is not None:
                 self._relocalise()
@@ -298,6 +302,8 @@ class Eskf(FilterBookkeeping):
         self._reacquire_due: dict[str, str] = {}
         """Scanner → reason code: its next measurement re-acquires (a lock-out was seen)."""
         self._events: deque[FusionEvent] = deque(maxlen=256)
+        self._map_noise_added: set[int] = set()
+        """Slots whose anchor already holds its map's own scan noise (``map_noise_in_anchor``)."""
 
     # ------------------------------------------------------------------ properties
     @property
@@ -361,6 +367,7 @@ class Eskf(FilterBookkeeping):
         P[ACCEL_BIAS, ACCEL_BIAS] = np.eye(3) * c.initial_accel_bias_sigma_m_s2**2
         self._P = P
         self._anchor_slots.clear()
+        self._map_noise_added.clear()
         self._sync_size()
         self._t = self._imu_t = float(t)
         self._f_last, self._w_last = body[-1]
@@ -573,6 +580,7 @@ class Eskf(FilterBookkeeping):
         else:
             prior_pose = np.asarray(prior_pose, dtype=float).reshape(6).copy()
         slot = self._anchor_slots.setdefault(source, len(self._anchor_slots))
+        self._map_noise_added.discard(slot)
 
         def action() -> None:
             self._clone_anchor(slot, prior_pose)
@@ -679,7 +687,7 @@ class Eskf(FilterBookkeeping):
         update = _LaserUpdate(
             self._apply, m, bias=self._bias_terms(m),
             gate=self._gate.mode == "chi2" and relocalise is None,
-            relocalise=relocalise,
+            relocalise=relocalise, prepare=self._map_noise_action(m),
         )
         if not self._at_time(m.t, update):
             return _rejected(m, "stale")
@@ -704,6 +712,31 @@ class Eskf(FilterBookkeeping):
         self._smooth_output(m, now, coasting or event is not None, before_p, before_R,
                             state_p_before)
         return report
+
+    def _map_noise_action(self, m: PoseMeasurement) -> Callable[[], None] | None:
+        """At a slot's first measurement: add the map's own noise to its anchor.
+
+        The map is one scan, so that scan's error (white noise and the systematic range
+        error of that view, ``R`` in pose components, ``H⁺ R H⁺ᵀ``) is frozen into the map
+        and never averages out; the anchor's clone holds only the prior's error. Without it
+        the filter averages every later scan as if the map were exact, and the output's σ
+        shrinks below that frozen offset (issue 11: a steady 0.5 cm heave error with
+        σ_z ≈ 0.1 cm on the sleds). None when nothing is to be added."""
+        if not self.cfg.map_noise_in_anchor:
+            return None
+        slot = self._anchor_slots.get(m.source)
+        if slot is None or slot in self._map_noise_added or slot >= self._x.anchors.shape[0]:
+            return None
+        self._map_noise_added.add(slot)
+        H_pinv = np.linalg.pinv(np.asarray(m.H, dtype=float))
+        frozen = H_pinv @ np.asarray(m.R, dtype=float) @ H_pinv.T
+        frozen = 0.5 * (frozen + frozen.T)
+        block = anchor_block(slot)
+
+        def add() -> None:
+            self._P[block, block] += frozen
+
+        return add
 
     def _recovery_event(
         self, m: PoseMeasurement, reason: str, reopened: tuple[str, ...],

@@ -26,7 +26,8 @@ class LiveEvent:
     utc: str
     """ISO-8601 with offset."""
     kind: str
-    """``gate``, ``recording``, ``boxes``, ``reference``, ``replay``, ``note``, ``status``..."""
+    """``gate``, ``recording``, ``boxes``, ``reference``, ``replay``, ``note``, ``status``,
+    ``fusion`` (a recovery of the filter, its reason code in ``data``)..."""
     message: str
     """For the operator, one line."""
     actor: str | None = None

@@ -106,6 +106,7 @@ class LiveRunner:
         gate: object | None = None,
         on_scan: Callable[[Arrival, object, Pose | None], None] | None = None,
         output_delay_s: float | None = None,
+        on_fusion_event: Callable[[object], None] | None = None,
     ) -> None:
         """``sender`` is a :class:`~lru_core.telegrams.TelegramSender` (anything with
         ``send(pose)``); ``on_output(arrival, pose)`` is called after each pose left (from
@@ -115,7 +116,8 @@ class LiveRunner:
         output and of every health tick; ``on_scan(arrival, scan_result, pose)`` is called
         on the pipeline thread after each scan's step and output (the console's scene; keep
         it quick); ``output_delay_s`` overrides ``live.output_delay_s`` (a paced replay
-        has no IMU jitter to remove)."""
+        has no IMU jitter to remove); ``on_fusion_event(event)`` gets each recovery of the
+        filter (:class:`~lru_core.fusion.consistency.FusionEvent`) on the pipeline thread."""
         from ..pipeline import LruPipeline
 
         self.config = config
@@ -131,6 +133,7 @@ class LiveRunner:
         self.pipeline = pipeline if pipeline is not None else LruPipeline(config.pipeline, rig)
         self.gate = gate
         self.on_scan = on_scan
+        self.on_fusion_event = on_fusion_event
         self._commands: queue.SimpleQueue[tuple[Callable[[], object], Future]] = (
             queue.SimpleQueue()
         )
@@ -264,6 +267,9 @@ class LiveRunner:
                 log.exception("pipeline step failed on a %s sample", type(sample).__name__)
             return
         self._send(item, out)
+        if out.updates and self.on_fusion_event is not None:
+            for event in out.events:
+                self.on_fusion_event(event)
         if is_scan and self.on_scan is not None:
             self.on_scan(item, out.scan_result, out.pose)
 

@@ -176,6 +176,7 @@ class LiveSession:
             display=display, keep_latencies=self.keep_latencies, pipeline=self.pipeline,
             gate=self.gate, on_scan=self.on_scan, on_output=self.on_output,
             output_delay_s=0.0 if self.replay_path is not None else None,
+            on_fusion_event=self._fusion_event,
         )
         if self.gate is not None:
             self.gate.on_change = self._gate_changed
@@ -273,6 +274,10 @@ class LiveSession:
     def _record_event(self, event: LiveEvent) -> None:
         self.recorder.event(event.t, event.kind, event.message, actor=event.actor,
                             data=event.data, utc=event.utc)
+
+    def _fusion_event(self, event: Any) -> None:
+        """A recovery of the filter: an event (kind ``fusion``, the reason code in its data)."""
+        self.events.emit("fusion", event.message, actor="system", data=event.as_dict())
 
     def _gate_changed(self, enabled: bool, reason: str, actor: str | None) -> None:
         state = "enabled" if enabled else "disabled"

@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..config import PipelineConfig
+from ..fusion.consistency import FusionEvent
 from ..pipeline import LruPipeline, PipelineOutput, uses_laser_only, warm_up_pipeline
 from ..sources import SampleSource
 from ..types import AXIS_NAMES, LaserScan, Pose, SensorSample
@@ -52,6 +53,8 @@ class ReplayResult:
     """Scan points the boxes kept, over the whole replay."""
     points_dropped: int = 0
     """Scan points (echoes within the range limits) the boxes dropped."""
+    events: list[FusionEvent] = field(default_factory=list)
+    """The filter's recoveries, in order (each with its reason code)."""
 
     @property
     def real_time_factor(self) -> float:
@@ -105,6 +108,8 @@ def replay(
             result.imu_step_s.append(dt)
         if output.pose is not None and output.emit:
             result.poses.append(output.pose)
+        if output.updates:
+            result.events.extend(output.events)
         if output.scan_result is not None:
             result.points_kept += output.scan_result.points_kept
             result.points_dropped += output.scan_result.points_dropped
