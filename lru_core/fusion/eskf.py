@@ -81,6 +81,24 @@ attitude, ``offset = previous output − new state``) that decays with
 ``output_smoothing_time_constant_s``. In normal operation the offset is zero, so accuracy is
 unaffected. If the filter is LOST, the next measurement bypasses the gate and the position
 and velocity covariance are re-inflated so that it can re-localise.
+
+Consistency and re-acquisition (:mod:`.consistency`, ``fusion.recovery``): every gated
+update is recorded per scanner and per measured direction (NIS per row). When one scanner's
+updates fail the gate ``rejections_in_a_row`` times in a row, or a ``rejected_share`` of them
+within ``window_s``, while the rejected residuals agree with one another (the state drifted,
+the scanner did not), that scanner's next measurement re-opens position, velocity, yaw and
+the z gyro bias (roll, pitch, their gyro biases and the accelerometer bias as well when roll
+or pitch rows were inconsistent), loosens its map anchor, and is applied ungated — also
+while another scanner keeps the status OK, which is when the coast's re-localisation never
+runs. Each recovery, this one or the coast's, is a :class:`~.consistency.FusionEvent` with a
+reason code, carried by the measurement's :class:`~.interface.UpdateReport`.
+
+The gate: with the laser-bias states the update uses only the white part of R, but the
+chi-square gate compares the innovation with ``S + R_systematic``
+(``gate.systematic_in_gate``): the bias state is trusted only as far as the view has moved,
+and the scans scatter about the state by the whole R. The map itself is one scan, so that
+scan's R (in pose components) is added to its anchor at the scanner's first measurement
+(``map_noise_in_anchor``): its error is frozen into the map and never averages out.
 """
 
 from __future__ import annotations
@@ -734,7 +752,9 @@ class Eskf(FilterBookkeeping):
         block = anchor_block(slot)
 
         def add() -> None:
-            self._P[block, block] += frozen
+            # A rewind may restore a state from before the clone (no slot yet): nothing to add.
+            if slot < self._x.anchors.shape[0]:
+                self._P[block, block] += frozen
 
         return add
 
