@@ -118,3 +118,60 @@ def test_scattered_rejections_are_outliers_not_a_lockout() -> None:
     scattered = list(rng.choice([-1.0, 1.0], 12) * rng.uniform(0.1, 0.5, 12))
     assert _feed(ConsistencyMonitor(RecoveryConfig()), scattered) is None
     assert _feed(ConsistencyMonitor(RecoveryConfig(enabled=False)), drifting) is None
+
+
+def _scatter_run(systematic_in_gate: bool, duration: float = 6.0) -> tuple[int, int]:
+    """Scans whose scatter is that of the whole R (white + systematic part), as the jacket's
+    horizontal scans were: (rejected, gated) horizontal updates after the status is OK."""
+    from lru_core.config.fusion import GateConfig
+    from lru_core.types import PoseAxis, PoseMeasurement
+
+    rng = np.random.default_rng(11)
+    traj = sine_trajectory(amplitude_m=(0.3, 0.6, 0.5), frequency_hz=(0.1, 0.12, 0.17))
+    imu = synth_imu(traj, np.arange(0.0, duration, 0.01), rng, ImuErrorModel())
+    white = np.diag([0.002, 0.002, np.deg2rad(0.01)]) ** 2
+    systematic = np.diag([0.008, 0.008, np.deg2rad(0.04)]) ** 2
+    measurements = []
+    for k, (source, axes) in enumerate({"horizontal": [PoseAxis.X, PoseAxis.Y, PoseAxis.YAW],
+                                        "vertical": [PoseAxis.X, PoseAxis.Z,
+                                                     PoseAxis.PITCH]}.items()):
+        t = np.arange(0.2 + 0.02 * k, duration - 0.1, 0.04)
+        truth = truth_pose(traj, t, 0.2)
+        H = np.zeros((3, 6))
+        H[np.arange(3), axes] = 1.0
+        for i in range(len(t)):
+            z = truth[i, axes] + rng.multivariate_normal(np.zeros(3), white + systematic)
+            measurements.append(PoseMeasurement(float(t[i]), source, z, H.copy(),
+                                                white + systematic, (2,), systematic.copy()))
+    measurements.sort(key=lambda m: m.t)
+    cfg = FusionConfig(gate=GateConfig(systematic_in_gate=systematic_in_gate),
+                       recovery=RecoveryConfig(enabled=False))
+    flt = Eskf(cfg)
+    flt.initialise(imu[0].t, imu[0])
+    j, anchored, rejected, gated = 0, set(), 0, 0
+    for sample in imu[1:]:
+        while j < len(measurements) and measurements[j].t <= sample.t:
+            m = measurements[j]
+            if j == 0:
+                flt.set_reference(m.t)
+            if m.source not in anchored:
+                flt.anchor_map(m.source, m.t)
+                anchored.add(m.source)
+            ok_before = flt.status is PoseStatus.OK
+            report = flt.update(m)
+            if ok_before and m.source == "horizontal" and m.t > 2.0:
+                gated += 1
+                rejected += not report.accepted
+            j += 1
+        flt.predict_to(sample)
+    return rejected, gated
+
+
+def test_gate_uses_the_whole_r_the_scatter_has() -> None:
+    """Issue 11: with only the white part of R in the gate, correct updates whose scatter is
+    that of the whole R fail it in steady state; gated with the whole R they pass."""
+    rejected_white, gated = _scatter_run(systematic_in_gate=False)
+    rejected_whole, gated_whole = _scatter_run(systematic_in_gate=True)
+    assert gated > 50 and gated_whole > 50
+    assert rejected_white / gated > 0.2
+    assert rejected_whole / gated_whole < 0.02
