@@ -56,7 +56,10 @@ def _run(bias_enabled: bool, amplitude=(0.0, 1.0, 0.8), duration=40.0):
                            phase_rad=(0.0, 0.4, 1.1))
     t_imu = np.arange(0.0, duration, 0.01)
     imu = synth_imu(traj, t_imu, rng, ImuErrorModel())
-    flt = Eskf(FusionConfig(laser_bias=LaserBiasConfig(enabled=bias_enabled)))
+    # Synthetic measurements relative to an exact map (zero error where it was built): no
+    # map noise in the anchor.
+    flt = Eskf(FusionConfig(laser_bias=LaserBiasConfig(enabled=bias_enabled),
+                            map_noise_in_anchor=False))
     flt.initialise(imu[0].t, imu[0])
     t0 = 0.2
     measurements = _measurements(traj, t0, duration, rng)

@@ -49,7 +49,9 @@ def _run(anchors: bool, duration: float = 12.0, delay_s: float = DELAY_S, latenc
     # afterwards.
     euler0 = traj.rpy(t_imu[:1])[0] + np.array([0.0, TILT, 0.0])
     imu = [s if s.t >= EULER_FROM_S else replace(s, euler=None) for s in imu]
-    flt = Eskf(FusionConfig(map_anchors=anchors))
+    # These synthetic measurements are truth + white noise: the "map" has no error of its
+    # own, so the anchor holds only the prior's (no map noise in it).
+    flt = Eskf(FusionConfig(map_anchors=anchors, map_noise_in_anchor=False))
     flt.initialise(imu[0].t, imu[0], euler=euler0)
 
     h_H, h_R = _rows([PoseAxis.X, PoseAxis.Y, PoseAxis.YAW], [SIGMA_M, SIGMA_M, SIGMA_RAD])
