@@ -370,11 +370,14 @@ class FusionConfig(StrictModel):
     )
 
     map_noise_in_anchor: bool = Field(
-        True,
+        False,
         description="ESKF: at a scanner's first measurement against its map, add that "
         "measurement's R (in pose components) to the map anchor's covariance. The map is one "
         "scan, so that scan's noise and systematic range error are frozen into it and never "
-        "average out; without this the output's σ shrinks below that offset (on/off).",
+        "average out; without this the output's σ shrinks below that offset. Off by default: "
+        "on the jacket it makes sway honest (67 → 98 % within ±2σ) and more accurate, but it "
+        "lets the thesis sines' yaw wander (sway p95 1.58 → 2.36 cm) and costs yaw coverage "
+        "on the jacket and the occlusion (README, issue 11) (on/off).",
     )
 
     # Status.
