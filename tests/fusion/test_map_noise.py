@@ -29,7 +29,7 @@ def _anchor_cov_after_first_measurement(map_noise: bool):
 
 
 def test_first_measurement_adds_its_r_to_the_anchor_in_measurement_space() -> None:
-    before, after, H, R = _anchor_cov_after_first_measurement(True)
+    _, after, H, R = _anchor_cov_after_first_measurement(True)
     _, without, _, _ = _anchor_cov_after_first_measurement(False)
     # Seen through the measurement, the anchor now carries that scan's R on top of the
     # prior's error (less what the update itself took of it).
