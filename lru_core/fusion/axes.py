@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 
+import numba
 import numpy as np
 
 from ..config.axes import AxesConfig
@@ -35,18 +36,42 @@ def measured_axes(
     m: PoseMeasurement, max_sigma_m: float, max_sigma_rad: float
 ) -> tuple[PoseAxis, ...]:
     """The axes ``m`` alone constrains to within the bounds (module docstring)."""
+    H = np.ascontiguousarray(m.H, dtype=np.float64)
+    R = np.ascontiguousarray(m.R, dtype=np.float64)
+    if H.ndim != 2 or H.shape[0] == 0 or H.shape[1] != 6 or R.shape != (H.shape[0],) * 2:
+        return ()
     try:
-        whitened = np.linalg.solve(np.asarray(m.R, dtype=float), np.asarray(m.H, dtype=float))
+        var = _marginal_variances(H, R)
     except np.linalg.LinAlgError:
         return ()
-    info = np.asarray(m.H, dtype=float).T @ whitened
-    cov = np.linalg.inv(0.5 * (info + info.T) + _EPSILON * np.eye(6))
-    bound = np.array([max_sigma_m] * 3 + [max_sigma_rad] * 3) ** 2
-    return tuple(PoseAxis(a) for a in range(6) if cov[a, a] <= bound[a])
+    bounds = (max_sigma_m**2,) * 3 + (max_sigma_rad**2,) * 3
+    return tuple(PoseAxis(a) for a in range(6) if var[a] <= bounds[a])
+
+
+@numba.njit(cache=True)
+def _marginal_variances(H, R):  # pragma: no cover - compiled
+    """``diag((Hᵀ R⁻¹ H + ε I)⁻¹)``: one compiled call instead of a handful of numpy ones on
+    6×6 matrices, which cost more than the algebra (this runs for every accepted scan)."""
+    whitened = np.linalg.solve(R, H)
+    info = H.T @ whitened
+    sym = 0.5 * (info + info.T) + _EPSILON * np.eye(6)
+    return np.diag(np.linalg.inv(sym)).copy()
+
+
+_AXIS_SETS = tuple(frozenset(a for a in range(6) if mask >> a & 1) for mask in range(64))
+"""The frozenset of axes for every 6-bit mask, made once: the status asks at every output."""
+
+
+def _mask(axes: Iterable[int]) -> int:
+    return sum(1 << int(a) for a in set(int(a) for a in axes))
 
 
 class AxisTracker:
-    """When each axis was last measured, and so which ones are unmeasured now."""
+    """When each axis was last measured, and so which ones are unmeasured now.
+
+    Plain floats and bit masks rather than numpy: :meth:`unmeasured` runs for every output
+    pose (100 Hz plus every scan), where numpy's per-call cost on six elements was most of the
+    status's time. The comparisons are the same IEEE operations, so the flags are too."""
 
     def __init__(
         self,
@@ -56,24 +81,28 @@ class AxisTracker:
         unobservable_axes: Iterable[PoseAxis] = (),
     ) -> None:
         self.cfg = cfg
-        self.lost_sigma_m = lost_sigma_m
+        self.lost_sigma_m = float(lost_sigma_m)
         self.unobservable_axes = frozenset(int(a) for a in unobservable_axes)
         """Axes this filter has no way to measure (laser-only: z, roll, pitch): unmeasured
         from the start, without the grace period after the reference."""
         self.gravity_axes = frozenset(int(a) for a in gravity_axes)
         """Axes an IMU measures for as long as the filter runs (roll and pitch on gravity)."""
         self._max_sigma_rad = math.radians(cfg.measured_sigma_deg)
-        self._last = np.full(6, -math.inf)
+        self._after_s = float(cfg.unmeasured_after_s)
+        self._last = [-math.inf] * 6
+        self._always = _mask(self.unobservable_axes)
+        self._never = _mask(self.gravity_axes)
 
     def reset_reference(self, t: float) -> None:
         """From the reference on, every axis has ``unmeasured_after_s`` to be measured."""
-        self._last[:] = t
+        self._last = [float(t)] * 6
 
     def observe(self, m: PoseMeasurement) -> None:
         """An accepted laser measurement at ``m.t``."""
-        axes = list(measured_axes(m, self.cfg.measured_sigma_m, self._max_sigma_rad))
-        if axes:
-            self._last[axes] = np.maximum(self._last[axes], m.t)
+        t = float(m.t)
+        for a in measured_axes(m, self.cfg.measured_sigma_m, self._max_sigma_rad):
+            if t > self._last[a]:
+                self._last[a] = t
 
     def unmeasured(
         self, t: float, position_sigmas: Sequence[float] | None = None
@@ -81,10 +110,23 @@ class AxisTracker:
         """The :class:`PoseAxis` values not measured within ``unmeasured_after_s`` of ``t``,
         and the translation axes whose σ (``position_sigmas``, x, y, z, m) is beyond the LOST
         bound."""
-        stale = t - self._last > self.cfg.unmeasured_after_s
+        t = float(t)
+        after = self._after_s
+        last = self._last
+        mask = self._always
+        for a in range(6):
+            if t - last[a] > after:
+                mask |= 1 << a
         if position_sigmas is not None:
-            stale[: len(TRANSLATION_AXES)] |= np.asarray(position_sigmas) > self.lost_sigma_m
-        return frozenset(
-            a for a in range(6)
-            if (stale[a] or a in self.unobservable_axes) and a not in self.gravity_axes
-        )
+            lost = self.lost_sigma_m
+            for a, sigma in enumerate(as_floats(position_sigmas)[: len(TRANSLATION_AXES)]):
+                if sigma > lost:
+                    mask |= 1 << a
+        return _AXIS_SETS[mask & ~self._never & 63]
+
+
+def as_floats(values: Sequence[float]) -> list[float]:
+    """``values`` as a list of Python floats (an array's ``tolist`` is the cheap way)."""
+    if isinstance(values, np.ndarray):
+        return values.ravel().tolist()
+    return [float(v) for v in values]

@@ -941,10 +941,11 @@ class Eskf(FilterBookkeeping):
             return math.inf
         return float(math.sqrt(max(self._P[0, 0], self._P[1, 1], self._P[2, 2])))
 
-    def _position_sigmas(self) -> NDArray[np.float64]:
+    def _position_sigmas(self) -> tuple[float, float, float]:
         if not self._initialised:
-            return np.full(3, math.inf)
-        return np.sqrt(np.diag(self._P)[POS])
+            return (math.inf, math.inf, math.inf)
+        P = self._P
+        return (math.sqrt(P[0, 0]), math.sqrt(P[1, 1]), math.sqrt(P[2, 2]))
 
     def pose(self, t: float | None = None) -> Pose:
         """The output at ``t`` (default: the last IMU sample). Within ``max_extrapolation_s``
@@ -970,11 +971,10 @@ class Eskf(FilterBookkeeping):
         rpy = matrix_to_rpy(R)
         # The output pose depends on the core states only (position and attitude error).
         cov = pose_covariance(self._P, rpy_from_global_error_jacobian(rpy))
+        status, unmeasured = self._tracker.judge(t, self._position_sigmas())
         return Pose(
             t=t, position=p, rpy=rpy, velocity=x.v.copy(), angular_rate=rate,
-            covariance=cov,
-            status=self._tracker.status(t, self._position_sigmas()),
-            unmeasured=self._tracker.axes.unmeasured(t, self._position_sigmas()),
+            covariance=cov, status=status, unmeasured=unmeasured,
         )
 
 

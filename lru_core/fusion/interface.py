@@ -12,6 +12,7 @@ The orchestrator builds a filter with :func:`lru_core.fusion.make_filter` and dr
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
@@ -22,7 +23,7 @@ from numpy.typing import NDArray
 from ..config.fusion import FusionConfig, GateConfig
 from ..frames import rpy_to_matrix
 from ..types import ImuSample, Mount, Pose, PoseAxis, PoseMeasurement, PoseStatus
-from .axes import GRAVITY_AXES, TRANSLATION_AXES, AxisTracker
+from .axes import GRAVITY_AXES, AxisTracker, as_floats
 from .kalman import chi2_threshold, sigma_threshold
 
 
@@ -300,12 +301,20 @@ class StatusTracker:
     def measured_position_sigma(self, t: float, sigmas: float | Sequence[float]) -> float:
         """The largest σ among the measured translation axes (``sigmas``: σ of x, y, z, m);
         all three while none is measured. A float is taken as it is."""
-        values = np.atleast_1d(np.asarray(sigmas, dtype=float))
-        if values.size != 3:
-            return float(values.max())
-        unmeasured = self.axes.unmeasured(t, values)
-        measured = [int(a) for a in TRANSLATION_AXES if a not in unmeasured]
-        return float(values[measured].max() if measured else values.max())
+        return self._measured_position_sigma(t, sigmas, None)
+
+    def _measured_position_sigma(
+        self, t: float, sigmas: float | Sequence[float], unmeasured: frozenset[int] | None
+    ) -> float:
+        if isinstance(sigmas, (int, float)):
+            return float(sigmas)
+        values = as_floats(sigmas)
+        if len(values) != 3:
+            return _max(values)
+        if unmeasured is None:
+            unmeasured = self.axes.unmeasured(t, values)
+        measured = [values[a] for a in range(3) if a not in unmeasured]
+        return _max(measured if measured else values)
 
     def accepted(self, t: float) -> None:
         if self.last_accept_t is None or t > self.last_accept_t:
@@ -321,9 +330,29 @@ class StatusTracker:
     def status(self, t: float, position_sigma_m: float | Sequence[float]) -> PoseStatus:
         """``position_sigma_m``: the position σ, or σ of (x, y, z) to judge the measured
         axes only."""
+        return self._status(t, position_sigma_m, None)
+
+    def judge(
+        self, t: float, position_sigmas: float | Sequence[float]
+    ) -> tuple[PoseStatus, frozenset[int]]:
+        """:meth:`status` and the unmeasured axes (:meth:`AxisTracker.unmeasured`) at ``t``
+        in one go, for an output pose: the axes are worked out once for both. A float
+        ``position_sigmas`` (a filter without per-axis σ) judges no σ per axis."""
+        per_axis = None if isinstance(position_sigmas, (int, float)) else as_floats(position_sigmas)
+        unmeasured = self.axes.unmeasured(
+            t, per_axis if per_axis is not None and len(per_axis) == 3 else None
+        )
+        return self._status(t, position_sigmas, unmeasured), unmeasured
+
+    def _status(
+        self,
+        t: float,
+        position_sigma_m: float | Sequence[float],
+        unmeasured: frozenset[int] | None,
+    ) -> PoseStatus:
         if self.reference_t is None or self.last_accept_t is None:
             return PoseStatus.INITIALISING
-        position_sigma_m = self.measured_position_sigma(t, position_sigma_m)
+        position_sigma_m = self._measured_position_sigma(t, position_sigma_m, unmeasured)
         since = t - self.last_accept_t
         if since > self.cfg.lost_after_s or position_sigma_m > self.cfg.lost_position_sigma_m:
             return PoseStatus.LOST
@@ -338,6 +367,11 @@ class StatusTracker:
         if since > self.cfg.degraded_after_s:
             return PoseStatus.DEGRADED
         return PoseStatus.OK
+
+
+def _max(values: list[float]) -> float:
+    """``max`` that, like numpy's, returns nan when any value is nan."""
+    return math.nan if any(v != v for v in values) else max(values)
 
 
 def deg(value: float) -> float:

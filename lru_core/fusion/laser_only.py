@@ -230,7 +230,7 @@ class LaserOnlyKf(FilterBookkeeping):
             pose[list(LASER_ONLY_POSE).index(i)] += x[j] * dt
         pose[5] = wrap_angle(pose[5])
         cov = self._T @ self._kf.P @ self._T.T
-        sigmas = self._position_sigmas()
+        status, unmeasured = self._tracker.judge(t, self._position_sigmas())
         return Pose(
             t=t,
             position=pose[:3].copy(),
@@ -238,6 +238,6 @@ class LaserOnlyKf(FilterBookkeeping):
             velocity=np.array([x[LaserOnlyIdx.VX], x[LaserOnlyIdx.VY], 0.0]),
             angular_rate=np.array([0.0, 0.0, x[LaserOnlyIdx.YAW_RATE]]),
             covariance=0.5 * (cov + cov.T),
-            status=self._tracker.status(t, sigmas),
-            unmeasured=self._tracker.axes.unmeasured(t, sigmas),
+            status=status,
+            unmeasured=unmeasured,
         )

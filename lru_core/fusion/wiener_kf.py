@@ -333,6 +333,7 @@ class ThesisWienerKf(FilterBookkeeping):
         cov = np.zeros((6, 6))
         cov[:4, :4] = P[np.ix_(idx, idx)]
         cov[4, 4] = cov[5, 5] = self._pass_var
+        status, unmeasured = self._tracker.judge(t, self._position_sigma())
         return Pose(
             t=t,
             position=x[list(WIENER_POSITIONS)].copy(),
@@ -340,6 +341,6 @@ class ThesisWienerKf(FilterBookkeeping):
             velocity=x[list(WIENER_VELOCITIES)].copy(),
             angular_rate=self._rate.copy(),
             covariance=cov,
-            status=self._tracker.status(t, self._position_sigma()),
-            unmeasured=self._tracker.axes.unmeasured(t),
+            status=status,
+            unmeasured=unmeasured,
         )
