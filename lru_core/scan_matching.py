@@ -329,11 +329,13 @@ class ScanMatcher:
         pre = self._preprocess(scan, prior, position, rpy, is_reference, box_set)
         timer.lap("preprocess")
         viewpoint = scanner_origin_in_plane(self.mount, rpy, self.projection)
+        seed_t = plane_position(position, self.projection)
         dets = detect_landmarks(
-            pre.points, pre.beam_index, self.cfg.landmarks, self.rng, viewpoint, scan.step_rad
+            pre.points, pre.beam_index, self.cfg.landmarks, self.rng, viewpoint, scan.step_rad,
+            predicted=None if is_reference else self._predicted_map(seed_t),
+            extent_margin_m=self.cfg.association.line_extent_margin_m,
         )
         timer.lap("landmarks")
-        seed_t = plane_position(position, self.projection)
         beam_dt = abs(scan.step_rad) / (2.0 * np.pi * scan.scan_rate_hz)
         map_t = map_prior = None
         if is_reference:
@@ -369,6 +371,17 @@ class ScanMatcher:
                             map_t=map_t, map_prior_pose=map_prior)
 
     # -----------------------------------------------------------------------------------
+    def _predicted_map(
+        self, seed_t: NDArray[np.float64]
+    ) -> tuple[NDArray[np.int64], NDArray[np.float64]] | None:
+        """The map's landmarks where the prediction puts them in the levelled scan (its
+        points are in L's axes, relative to the predicted position ``seed_t``), for the
+        detector to claim the points they explain first; None in thesis matching (no map)."""
+        if self._thesis or not self.map.landmarks:
+            return None
+        kinds, geom = self.map.arrays()
+        return kinds, transform_geometry(geom, kinds, -float(seed_t[0]), -float(seed_t[1]), 0.0)
+
     @property
     def _refines_shape(self) -> bool:
         # Shape refinement only for the horizontal scanner: in x–z the near-vertical lines the

@@ -141,3 +141,24 @@ class LandmarkConfig(StrictModel):
     noise_sigma_m: float = Field(
         0.007, gt=0.0, description="Expected range noise (LMS511 ~7 mm), floor for covariances, m."
     )
+    stop_confidence: float = Field(
+        0.99,
+        ge=0.0,
+        lt=1.0,
+        description=(
+            "Adaptive RANSAC stopping: an attempt stops once a landmark at least as large as "
+            "its best valid one would have been sampled with this probability, "
+            "N = log(1 - p) / log(1 - P) with P the chance that one hypothesis samples only "
+            "its inliers (w^s uniform, w times the partner's chance local; w = best inliers / "
+            "candidate points). `line/arc.iterations` stay the cap. 0: always run them all."
+        ),
+    )
+    claim_predicted: bool = Field(
+        True,
+        description=(
+            "Before the random search, each map landmark predicted into the scan is refit on "
+            "the points it explains (the same refit and checks as a RANSAC hypothesis), and "
+            "those points are claimed; the search then runs on what is left. Points a "
+            "predicted line explains are not arc candidates even when its refit fails."
+        ),
+    )

@@ -19,6 +19,14 @@ Differences from the thesis, each for a reason:
   scoring higher than a pillar does not hide the pillar.
   A run that failed is not refit again at the same size, and an arc search stops early once
   a valid arc covers ≥ 85 % of the beams such a pillar can return.
+* Adaptive stopping (issue 11): an attempt runs the standard bound
+  ``N = log(1 − p) / log(1 − P)`` of hypotheses, not always ``iterations`` (the cap), where
+  ``P`` is the chance that one hypothesis samples only inliers of a landmark as large as the
+  best valid one so far (before any: ``min_inliers`` points) among the candidates.
+* Predicted landmarks first (issue 11): the map's landmarks, moved into the scan by the
+  prediction, are refit on the points they explain, with the same refit and checks as a
+  hypothesis, and claim them; the random search then looks only at what is left, so
+  unexplained clutter no longer costs a full search per landmark it does not hold.
 
 All hypotheses of one search are scored in one compiled loop; random numbers come from the
 :class:`numpy.random.Generator` passed in, so the result is deterministic for a seed.
@@ -85,6 +93,8 @@ class SearchParams(NamedTuple):
     """A three-point hypothesis may miss the radius bounds by this much, m."""
     min_chord_fraction: float
     free_space_check: bool
+    stop_confidence: float
+    """Adaptive stopping (:func:`_hypotheses_needed`); 0: every attempt runs ``iterations``."""
 
 
 class View(NamedTuple):
@@ -124,6 +134,7 @@ def search_params(cfg: LandmarkConfig) -> tuple[SearchParams, SearchParams]:
             max_gap_m=float(cfg.max_gap_m),
             noise_sigma_m=float(cfg.noise_sigma_m),
             keep_failed=kind == KIND_ARC,
+            stop_confidence=float(cfg.stop_confidence),
             **{**unused, **bounds},
         )
 
@@ -479,10 +490,84 @@ def _claim_inliers(avail, labels, idx, label):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def _search(pts, beam, avail, rand, prm, view, labels, label_base):  # pragma: no cover
-    """Up to ``prm.max_count`` landmarks of ``prm.kind``, one attempt each: score
-    ``prm.iterations`` hypotheses on their contiguous runs, refit those that beat the best
-    valid one, keep the valid one with most inliers and claim its inliers. → result rows."""
+def _local_success(run, window, two_sided):  # pragma: no cover - compiled
+    """Probability that local sampling draws its partner(s) inside a contiguous run of
+    ``run`` points, given a first point drawn uniformly in it: the partner lies 1..``window``
+    away on one side (a line: either side at random) or one on each side (an arc)."""
+    if run < 2:
+        return 0.0
+    total = 0.0
+    for j in range(run):
+        above = min(run - 1 - j, window) / window
+        below = min(j, window) / window
+        total += above * below if two_sided else 0.5 * (above + below)
+    return total / run
+
+
+@numba.njit(cache=True)
+def _hypotheses_needed(run, m, prm):  # pragma: no cover - compiled
+    """The standard RANSAC bound ``N = log(1 − p) / log(1 − P)``: hypotheses after which a
+    landmark of ``run`` of the ``m`` candidate points has been sampled with probability
+    ``p = prm.stop_confidence``. ``P`` is the chance that one hypothesis samples only its
+    inliers: ``w^s`` for uniform sampling (``w = run / m``, ``s`` = 2 or 3 points), and for
+    local sampling ``w`` times the chance that the partners fall in the run too."""
+    if prm.stop_confidence <= 0.0 or m <= 0:
+        return prm.iterations
+    w = min(run / m, 1.0)
+    is_line = prm.kind == KIND_LINE
+    if prm.local_sampling:
+        good = w * _local_success(run, prm.sample_window_points, not is_line)
+    else:
+        good = w ** (2 if is_line else 3)
+    if good >= 1.0:
+        return 1
+    if good <= 0.0:
+        return prm.iterations
+    needed = np.log(1.0 - prm.stop_confidence) / np.log(1.0 - good)
+    return int(min(np.ceil(needed), prm.iterations))
+
+
+def hypotheses_needed(run: int, candidates: int, cfg: LandmarkConfig, kind: str) -> int:
+    """Hypotheses an attempt runs once its best valid ``kind`` (``"line"``/``"arc"``)
+    landmark has ``run`` inliers among ``candidates`` points (:func:`_hypotheses_needed`)."""
+    line, arc = search_params(cfg)
+    return int(_hypotheses_needed(int(run), int(candidates), line if kind == "line" else arc))
+
+
+@numba.njit(cache=True)
+def _explained(pts, avail, kind, g, th, margin):  # pragma: no cover - compiled
+    """Available points within ``th`` of geometry row ``g`` (a line: inside its extent
+    widened by ``margin``), in beam order."""
+    n = pts.shape[0]
+    out = np.empty(n, dtype=np.int64)
+    k = 0
+    for i in range(n):
+        if not avail[i]:
+            continue
+        if kind == KIND_LINE:
+            along = g[TX] * pts[i, 0] + g[TY] * pts[i, 1]
+            if along < g[S_MIN] - margin or along > g[S_MAX] + margin:
+                continue
+            e = abs(g[NX] * pts[i, 0] + g[NY] * pts[i, 1] - g[OFFSET])
+        else:
+            dx = pts[i, 0] - g[CX]
+            dy = pts[i, 1] - g[CY]
+            e = abs(np.sqrt(dx * dx + dy * dy) - g[RADIUS])
+        if e < th:
+            out[k] = i
+            k += 1
+    return out[:k]
+
+
+@numba.njit(cache=True)
+def _search(pts, beam, avail, rand, prm, view, labels, label_base, predicted,
+            margin):  # pragma: no cover
+    """Up to ``prm.max_count`` landmarks of ``prm.kind``. First each ``predicted`` geometry
+    row (map landmarks of this kind in the points' frame) is refit on the points it explains
+    and, if valid, claimed. Then one random attempt per remaining landmark: score hypotheses
+    on their contiguous runs, refit those that beat the best valid one, keep the valid one
+    with most inliers and claim its inliers; an attempt stops at the adaptive bound
+    (:func:`_hypotheses_needed`) or after ``prm.iterations``. → result rows."""
     n = pts.shape[0]
     is_line = prm.kind == KIND_LINE
     width = _LINE_ROW if is_line else _ARC_ROW
@@ -492,7 +577,26 @@ def _search(pts, beam, avail, rand, prm, view, labels, label_base):  # pragma: n
     usable = np.empty(n, dtype=np.bool_)
     failed = np.zeros(n, dtype=np.int64)
     found = 0
-    for s in range(prm.max_count):
+    for k in range(predicted.shape[0]):
+        if found >= prm.max_count:
+            break
+        g = predicted[k]
+        idx = _explained(pts, avail, prm.kind, g, th, margin)
+        if idx.shape[0] < min_points:
+            continue
+        p0, p1, p2 = (g[NX], g[NY], g[OFFSET]) if is_line else (g[CX], g[CY], g[RADIUS])
+        seed = _best_seed(pts, idx, prm.kind, p0, p1, p2)
+        if is_line:
+            ok, row, idx = _refine_line(pts, beam, avail, p0, p1, p2, seed, prm)
+        else:
+            ok, row, idx = _refine_arc(pts, beam, avail, p0, p1, p2, seed, prm, view)
+        if ok:
+            out[found] = row
+            _claim_inliers(avail, labels, idx, label_base + found)
+            found += 1
+    for s in range(prm.max_count - found):
+        if found >= prm.max_count:
+            break
         cand = _candidates(avail)
         m = cand.shape[0]
         if m < min_points:
@@ -504,7 +608,11 @@ def _search(pts, beam, avail, rand, prm, view, labels, label_base):  # pragma: n
         best = 0
         best_row = np.zeros(width)
         best_idx = np.empty(0, dtype=np.int64)
+        # Nothing found yet: a landmark needs at least min_points of the m candidates.
+        needed = _hypotheses_needed(min_points, m, prm)
         for h in range(prm.iterations):
+            if h >= needed:
+                break
             if is_line:
                 ok, i, p0, p1, p2 = _line_hypothesis(pts, cand, m, rand[s, h], prm)
             else:
@@ -531,6 +639,7 @@ def _search(pts, beam, avail, rand, prm, view, labels, label_base):  # pragma: n
                 best_idx = idx
                 if not is_line and _covers_pillar(row, best, view):
                     break
+                needed = _hypotheses_needed(best, m, prm)
         if best == 0:
             break
         out[found] = best_row
@@ -539,13 +648,27 @@ def _search(pts, beam, avail, rand, prm, view, labels, label_base):  # pragma: n
     return out[:found]
 
 
-def _rows(points, beam_index, prm, rng, avail, lab, label_base, view=_NO_VIEW):
+_NO_PREDICTION = np.zeros((0, ROW_SIZE))
+
+
+def _rows(points, beam_index, prm, rng, avail, lab, label_base, view=_NO_VIEW,
+          predicted=_NO_PREDICTION, margin=0.0):
     """Result rows of one kind's search (no random numbers drawn when nothing can be found)."""
     width = _LINE_ROW if prm.kind == KIND_LINE else _ARC_ROW
     if prm.max_count == 0 or points.shape[0] < (2 if prm.kind == KIND_LINE else 3):
         return np.zeros((0, width))
     rand = rng.random((prm.max_count, prm.iterations, 3))
-    return _search(points, beam_index, avail, rand, prm, view, lab, label_base)
+    return _search(points, beam_index, avail, rand, prm, view, lab, label_base,
+                   np.ascontiguousarray(predicted, dtype=np.float64), float(margin))
+
+
+@numba.njit(cache=True)
+def _withhold_explained(pts, avail, geom, th, margin):  # pragma: no cover - compiled
+    """Points the predicted lines ``geom`` explain leave the pool (unlabelled)."""
+    for k in range(geom.shape[0]):
+        idx = _explained(pts, avail, KIND_LINE, geom[k], th, margin)
+        for i in idx:
+            avail[i] = False
 
 
 def _view(viewpoint, beam_step_rad) -> View:
@@ -675,11 +798,17 @@ def detect_landmarks(
     rng: np.random.Generator,
     viewpoint: NDArray[np.float64] | None = None,
     beam_step_rad: float | None = None,
+    predicted: tuple[NDArray[np.int64], NDArray[np.float64]] | None = None,
+    extent_margin_m: float = 0.5,
 ) -> LandmarkSet:
     """Lines first, then arcs on the remaining points (thesis 4.3).
 
     ``points`` (N, 2) and ``beam_index`` (N,) ascending, as in
     :class:`lru_core.preprocess.PreprocessedScan`; see :func:`detect_arcs` for the rest.
+    ``predicted`` ``(kinds (K,), geometry (K, 7))``: the map's landmarks in the points'
+    frame (the prediction). With ``cfg.claim_predicted`` each is refit on the points it
+    explains (a line: within its extent ± ``extent_margin_m``) before the random search,
+    which then only looks for what they leave (``LandmarkConfig.claim_predicted``).
     """
     pts = np.ascontiguousarray(points, dtype=np.float64)
     beam = np.ascontiguousarray(beam_index, dtype=np.int64)
@@ -687,10 +816,22 @@ def detect_landmarks(
     avail = np.ones(n, dtype=np.bool_)
     labels = np.full(n, -1, dtype=np.int64)
     line_params, arc_params = search_params(cfg)
-    line_rows = _rows(pts, beam, line_params, rng, avail, labels, 0)
+    lines_predicted = arcs_predicted = _NO_PREDICTION
+    if predicted is not None and cfg.claim_predicted and len(predicted[0]):
+        kinds = np.asarray(predicted[0])
+        geometry = np.asarray(predicted[1], dtype=np.float64)
+        lines_predicted = geometry[kinds == KIND_LINE]
+        arcs_predicted = geometry[kinds == KIND_ARC]
+    margin = float(extent_margin_m)
+    line_rows = _rows(pts, beam, line_params, rng, avail, labels, 0,
+                      predicted=lines_predicted, margin=margin)
     nl = line_rows.shape[0]
     view = _view(viewpoint, beam_step_rad)
-    arc_rows = _rows(pts, beam, arc_params, rng, avail, labels, nl, view)
+    if lines_predicted.shape[0]:
+        _withhold_explained(pts, avail, np.ascontiguousarray(lines_predicted),
+                            line_params.inlier_distance_m, margin)
+    arc_rows = _rows(pts, beam, arc_params, rng, avail, labels, nl, view,
+                     predicted=arcs_predicted)
     kinds, geom = _geometry(line_rows, arc_rows)
     return LandmarkSet(
         lines=_lines_from_rows(line_rows, labels, 0),
@@ -699,4 +840,3 @@ def detect_landmarks(
         kinds=kinds,
         geometry=geom,
     )
-

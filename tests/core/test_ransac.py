@@ -175,3 +175,53 @@ def test_real_lms511_scan_runs_through_the_landmark_stage():
         assert len(found.lines) >= 2
         assert all(ln.rms < 0.01 and 0.5 < ln.length < 10 for ln in found.lines)
         assert sum(len(ln.inliers) for ln in found.lines) > 0.3 * pre.count
+
+
+def test_adaptive_stop_follows_the_standard_bound_and_the_cap():
+    from lru_core.landmarks.ransac import hypotheses_needed
+
+    uniform = CFG.model_copy(update={"sampling": "uniform"})
+    # Uniform lines: P = w², N = log(1 − p) / log(1 − w²); w = 100 / 400.
+    expected = int(np.ceil(np.log(0.01) / np.log(1 - 0.25**2)))
+    assert hypotheses_needed(100, 400, uniform, "line") == min(expected, uniform.line.iterations)
+    assert hypotheses_needed(300, 400, uniform, "arc") < hypotheses_needed(30, 400, uniform, "arc")
+    # Local sampling: a 6-point arc run rarely holds both partners; a large one nearly always.
+    assert hypotheses_needed(6, 400, CFG, "arc") == CFG.arc.iterations
+    assert hypotheses_needed(40, 60, CFG, "arc") < 10
+    off = CFG.model_copy(update={"stop_confidence": 0.0})
+    assert hypotheses_needed(40, 60, off, "arc") == CFG.arc.iterations
+
+
+def _moved(found, dx, dy):
+    """The detections' geometry rows moved by (dx, dy) (lines: along their normal)."""
+    from lru_core.association import transform_geometry
+
+    return transform_geometry(found.geometry, found.kinds, dx, dy, 0.0)
+
+
+def test_predicted_landmarks_are_claimed_without_the_random_search():
+    # One hypothesis per attempt cannot find three pillars and a wall by chance; the
+    # prediction (the map where the prior puts it) finds them by refitting what it explains.
+    scene = pillar_field_scene()
+    _, truth = _detect(scene, 1)
+    lean = CFG.model_copy(update={
+        "line": CFG.line.model_copy(update={"iterations": 1}),
+        "arc": CFG.arc.model_copy(update={"iterations": 1}),
+    })
+    scan = render_scan(scene, H, static_pose(), rng=np.random.default_rng(2), mixed_pixel_prob=0.5)
+    pre = preprocess_scan(scan, H, PreprocessConfig(), "xy")
+    predicted = (truth.kinds, _moved(truth, 0.02, 0.01))
+    guided = detect_landmarks(pre.points, pre.beam_index, lean, np.random.default_rng(5), None,
+                              STEP, predicted=predicted)
+    assert len(guided.arcs) == len(truth.arcs) and len(guided.lines) == len(truth.lines)
+    for a, b in zip(guided.arcs, truth.arcs):
+        assert np.hypot(*(a.centre - b.centre)) < 0.03  # refit on the points, not the prediction
+    blind = detect_landmarks(pre.points, pre.beam_index, lean, np.random.default_rng(5), None, STEP)
+    assert len(blind.arcs) + len(blind.lines) < len(guided.arcs) + len(guided.lines)
+    # A prediction that explains nothing (1 m off) claims nothing: the search finds them.
+    wrong = (truth.kinds, _moved(truth, 1.0, 1.0))
+    found = detect_landmarks(pre.points, pre.beam_index, CFG, np.random.default_rng(1), None,
+                             STEP, predicted=wrong)
+    assert len(found.arcs) == len(truth.arcs)
+    for arc in found.arcs:
+        assert min(np.hypot(*(arc.centre - b.centre)) for b in truth.arcs) < 0.03
