@@ -218,10 +218,12 @@ def test_predicted_landmarks_are_claimed_without_the_random_search():
         assert np.hypot(*(a.centre - b.centre)) < 0.03  # refit on the points, not the prediction
     blind = detect_landmarks(pre.points, pre.beam_index, lean, np.random.default_rng(5), None, STEP)
     assert len(blind.arcs) + len(blind.lines) < len(guided.arcs) + len(guided.lines)
-    # A prediction that explains nothing (1 m off) claims nothing: the search finds them.
+    # A prediction that explains nothing (1 m off) claims nothing: the search finds real
+    # pillars (any 3 of the scene's 4), no phantom where the prediction was.
     wrong = (truth.kinds, _moved(truth, 1.0, 1.0))
     found = detect_landmarks(pre.points, pre.beam_index, CFG, np.random.default_rng(1), None,
                              STEP, predicted=wrong)
+    pillars = np.array([[8.0, -2.5], [9.5, 1.0], [11.0, 3.5], [10.0, -5.5]])
     assert len(found.arcs) == len(truth.arcs)
     for arc in found.arcs:
-        assert min(np.hypot(*(arc.centre - b.centre)) for b in truth.arcs) < 0.03
+        assert np.hypot(*(pillars - arc.centre).T).min() < 0.03
