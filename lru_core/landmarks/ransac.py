@@ -560,6 +560,34 @@ def _explained(pts, avail, kind, g, th, margin):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
+def _claim_predicted(pts, beam, avail, prm, view, labels, label_base, predicted, margin,
+                     out):  # pragma: no cover - compiled
+    """Each ``predicted`` geometry row refit on the points it explains, as a hypothesis
+    would be; valid ones go to ``out`` and claim their inliers. → how many."""
+    is_line = prm.kind == KIND_LINE
+    min_points = max(prm.min_inliers, 2 if is_line else 3)
+    found = 0
+    for k in range(predicted.shape[0]):
+        if found >= prm.max_count:
+            break
+        g = predicted[k]
+        idx = _explained(pts, avail, prm.kind, g, prm.inlier_distance_m, margin)
+        if idx.shape[0] < min_points:
+            continue
+        p0, p1, p2 = (g[NX], g[NY], g[OFFSET]) if is_line else (g[CX], g[CY], g[RADIUS])
+        seed = _best_seed(pts, idx, prm.kind, p0, p1, p2)
+        if is_line:
+            ok, row, idx = _refine_line(pts, beam, avail, p0, p1, p2, seed, prm)
+        else:
+            ok, row, idx = _refine_arc(pts, beam, avail, p0, p1, p2, seed, prm, view)
+        if ok:
+            out[found] = row
+            _claim_inliers(avail, labels, idx, label_base + found)
+            found += 1
+    return found
+
+
+@numba.njit(cache=True)
 def _search(pts, beam, avail, rand, prm, view, labels, label_base, predicted,
             margin):  # pragma: no cover
     """Up to ``prm.max_count`` landmarks of ``prm.kind``. First each ``predicted`` geometry
@@ -576,24 +604,8 @@ def _search(pts, beam, avail, rand, prm, view, labels, label_base, predicted,
     out = np.zeros((prm.max_count, width))
     usable = np.empty(n, dtype=np.bool_)
     failed = np.zeros(n, dtype=np.int64)
-    found = 0
-    for k in range(predicted.shape[0]):
-        if found >= prm.max_count:
-            break
-        g = predicted[k]
-        idx = _explained(pts, avail, prm.kind, g, th, margin)
-        if idx.shape[0] < min_points:
-            continue
-        p0, p1, p2 = (g[NX], g[NY], g[OFFSET]) if is_line else (g[CX], g[CY], g[RADIUS])
-        seed = _best_seed(pts, idx, prm.kind, p0, p1, p2)
-        if is_line:
-            ok, row, idx = _refine_line(pts, beam, avail, p0, p1, p2, seed, prm)
-        else:
-            ok, row, idx = _refine_arc(pts, beam, avail, p0, p1, p2, seed, prm, view)
-        if ok:
-            out[found] = row
-            _claim_inliers(avail, labels, idx, label_base + found)
-            found += 1
+    found = _claim_predicted(pts, beam, avail, prm, view, labels, label_base, predicted,
+                             margin, out)
     for s in range(prm.max_count - found):
         if found >= prm.max_count:
             break
