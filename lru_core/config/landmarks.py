@@ -154,11 +154,16 @@ class LandmarkConfig(StrictModel):
         ),
     )
     claim_predicted: bool = Field(
-        True,
+        False,
         description=(
             "Before the random search, each map landmark predicted into the scan is refit on "
             "the points it explains (the same refit and checks as a RANSAC hypothesis), and "
             "those points are claimed; the search then runs on what is left. Points a "
-            "predicted line explains are not arc candidates even when its refit fails."
+            "predicted line explains are not arc candidates even when its refit fails. Off by "
+            "default: the refit starts from the predicted geometry, so a prior ~2 cm off "
+            "(the inlier distance) leaves a pillar's run too short to pass, and with "
+            "arc.max_count taken by the others the search then finds an unmapped pillar "
+            "instead (tests/core/test_association.py, hidden pillar). Starting the refit "
+            "from a fit of the explained points is the next step."
         ),
     )

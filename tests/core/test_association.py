@@ -38,7 +38,9 @@ def test_gated_one_to_one_association():
     lmap2 = LandmarkMap(AssociationConfig(arc_gate_m=5.0))
     lmap2.initialise(_detections(Scene([Pillar(9.0, -1.0)])), np.zeros(2))
     pairs, _ = lmap2.associate(dets, np.zeros(2))
-    assert [p for p in pairs.pairs if p[1] == 0] == [(len(dets.lines), 0)]
+    nearest = len(dets.lines) + int(np.argmin([np.hypot(*(a.centre - [9.0, -1.0]))
+                                               for a in dets.arcs]))
+    assert [p for p in pairs.pairs if p[1] == 0] == [(nearest, 0)]
 
 
 def test_a_hidden_pillar_does_not_shift_the_measurement(pillar_field, rig, pipeline_config):

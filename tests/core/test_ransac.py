@@ -204,7 +204,8 @@ def test_predicted_landmarks_are_claimed_without_the_random_search():
     # prediction (the map where the prior puts it) finds them by refitting what it explains.
     scene = pillar_field_scene()
     _, truth = _detect(scene, 1)
-    lean = CFG.model_copy(update={
+    claiming = CFG.model_copy(update={"claim_predicted": True})
+    lean = claiming.model_copy(update={
         "line": CFG.line.model_copy(update={"iterations": 1}),
         "arc": CFG.arc.model_copy(update={"iterations": 1}),
     })
@@ -221,8 +222,8 @@ def test_predicted_landmarks_are_claimed_without_the_random_search():
     # A prediction that explains nothing (1 m off) claims nothing: the search finds real
     # pillars (any 3 of the scene's 4), no phantom where the prediction was.
     wrong = (truth.kinds, _moved(truth, 1.0, 1.0))
-    found = detect_landmarks(pre.points, pre.beam_index, CFG, np.random.default_rng(1), None,
-                             STEP, predicted=wrong)
+    found = detect_landmarks(pre.points, pre.beam_index, claiming, np.random.default_rng(1),
+                             None, STEP, predicted=wrong)
     pillars = np.array([[8.0, -2.5], [9.5, 1.0], [11.0, 3.5], [10.0, -5.5]])
     assert len(found.arcs) == len(truth.arcs)
     for arc in found.arcs:
