@@ -246,13 +246,7 @@ class LandingAssist:
         cfg = self.config
         status = PoseStatus(pose.status).value
         if pose.t < self._last_t - 1.0:
-            # The clock went back (a replay seeking or looping): the past no longer precedes.
-            self._history.clear()
-            self.sea.clear()
-            self._tracker.reset()
-            self._prediction = None
-            self._next_slow_t = -math.inf
-            self._fresh = True
+            self._forget_the_past()
         self._last_t = pose.t
         finite = np.isfinite(pose.position).all() and np.isfinite(pose.rpy).all()
         ok = status == PoseStatus.OK.value and finite
@@ -284,6 +278,30 @@ class LandingAssist:
         low = np.minimum(low - widen, solution.joints)
         high = np.maximum(high + widen, solution.joints)
 
+        assessments, sudden = self._assess_joints(solution, low, high, events, pose.t)
+        if ok:
+            self._fresh = False
+        if slow_due and ok:
+            self._park = self._park_advice(point)
+        if slow_due:
+            self._next_slow_t = pose.t + cfg.summary_period_s
+        return self._solution(
+            pose, output_enabled, events, assessments, sudden, solution, point
+        )
+
+    # --- parts --------------------------------------------------------------------------
+
+    def _forget_the_past(self) -> None:
+        """The clock went back (a replay seeking or looping): the past no longer precedes."""
+        self._history.clear()
+        self.sea.clear()
+        self._tracker.reset()
+        self._prediction = None
+        self._next_slow_t = -math.inf
+        self._fresh = True
+
+    def _assess_joints(self, solution, low, high, events: list[str], t: float):
+        """Each joint's raw and shown state (amber held before red), with its reasons."""
         instant = events[0] if events else None
         treat_as_instant = instant is not None or self._fresh
         assessments, sudden = [], []
@@ -291,7 +309,7 @@ class LandingAssist:
             raw, reasons = raw_joint_state(
                 self.model, j, solution.joints[j], solution.rates[j], low[j], high[j], instant
             )
-            shown, was_sudden = self._tracker.update(name, raw, pose.t, treat_as_instant)
+            shown, was_sudden = self._tracker.update(name, raw, t, treat_as_instant)
             if was_sudden:
                 sudden.append(name)
                 reasons = [*reasons, f"{name} turned red without warning (faster than the prediction)"]
@@ -313,17 +331,7 @@ class LandingAssist:
                     reasons=tuple(reasons),
                 )
             )
-        if ok:
-            self._fresh = False
-        if slow_due and ok:
-            self._park = self._park_advice(point)
-        if slow_due:
-            self._next_slow_t = pose.t + cfg.summary_period_s
-        return self._solution(
-            pose, output_enabled, events, tuple(assessments), tuple(sudden), solution, point
-        )
-
-    # --- parts --------------------------------------------------------------------------
+        return tuple(assessments), tuple(sudden)
 
     def _instant_events(
         self, pose: Pose, output_enabled: bool | None, link: str | None
