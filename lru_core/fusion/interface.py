@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 from ..config.fusion import FusionConfig, GateConfig
 from ..frames import rpy_to_matrix
 from ..types import ImuSample, Mount, Pose, PoseAxis, PoseMeasurement, PoseStatus
-from .axes import GRAVITY_AXES, TRANSLATION_AXES, AxisTracker, as_floats
+from .axes import GRAVITY_AXES, AxisTracker, as_floats
 from .consistency import FusionEvent
 from .kalman import chi2_threshold, sigma_threshold
 
