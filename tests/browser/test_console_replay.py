@@ -6,27 +6,12 @@ every value and shows as a gap in the strip charts, not as a line. Its own conso
 from __future__ import annotations
 
 import subprocess
-from pathlib import Path
 
 import pytest
 
 from tests.helpers.browser import LRU, Console, login, wait_until
+from tests.helpers.lms511_capture import LMS511, ROOM_CONFIG
 
-SICK = Path(__file__).resolve().parents[3] / "shared" / "data" / "sick"
-LMS511 = SICK / "20210301_lms511.pcapng.json"
-
-# The capture is of a room, walls 0.9–1.5 m away: boxes and observability length for that
-# scene, as an operator would set them (as tests/regression/test_laser_only.py does).
-LAB = """
-[[pipeline.preprocess.boxes]]
-x_min_m = -5.0
-x_max_m = 5.0
-second_min_m = -5.0
-second_max_m = 5.0
-
-[pipeline.icp]
-observability_length_m = 1.5
-"""
 
 STALE_READOUTS = """() => {
     const probe = document.createElement('span');
@@ -46,7 +31,7 @@ def console(tmp_path_factory):
     rec = work / "lms511.sqlite"
     subprocess.run([str(LRU), "import-capture", str(LMS511), "--out", str(rec)], check=True,
                    capture_output=True, timeout=120)
-    c = Console(work, source=["--replay", str(rec), "--loop"], extra_config=LAB)
+    c = Console(work, source=["--replay", str(rec), "--loop"], extra_config=ROOM_CONFIG)
     try:
         c.start()
         yield c

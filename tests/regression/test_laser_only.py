@@ -5,7 +5,6 @@ with the horizontal scanner alone — x, y and yaw, the other axes flagged unmea
 from __future__ import annotations
 
 import csv
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,22 +17,8 @@ from lru_core.runner.replay import replay
 from lru_core.sim import simulate
 from lru_core.sources import InMemorySource
 from lru_core.types import LaserScan, PoseAxis, PoseStatus, Rig, default_rig
+from tests.helpers.lms511_capture import LMS511, ROOM_CONFIG
 
-DATA = Path(__file__).resolve().parents[3] / "shared" / "data" / "sick"
-LMS511 = DATA / "20210301_lms511.pcapng.json"
-
-# The capture is of a room: walls 0.9–1.5 m away. Boxes and the observability length
-# (the typical target range) are set for that scene, as an operator would.
-LAB = """
-[[pipeline.preprocess.boxes]]
-x_min_m = -5.0
-x_max_m = 5.0
-second_min_m = -5.0
-second_max_m = 5.0
-
-[pipeline.icp]
-observability_length_m = 1.5
-"""
 
 
 def test_mode_follows_the_rig_and_the_setting():
@@ -61,7 +46,7 @@ def _rows(path):
 
 def test_real_capture_replays_laser_only_x_y_yaw(capture_recording, tmp_path, capsys):
     config = tmp_path / "lab.toml"
-    config.write_text(LAB)
+    config.write_text(ROOM_CONFIG)
     out = tmp_path / "poses.csv"
     capsys.readouterr()
     assert main(["replay", str(capture_recording), "--out", str(out), "--config",
