@@ -69,6 +69,14 @@ def _wait(predicate, timeout: float = 20.0) -> bool:
     return False
 
 
+def _enable(control, marks: dict) -> bool:
+    try:
+        marks["enable_result"] = control.set_output(True, actor="ctl")
+    except CommandRefused:
+        return False
+    return True
+
+
 @pytest.fixture(scope="module")
 def gated(tmp_path_factory):
     sinks = {kind: UdpSink() for kind in ("tss1", "psxn", "json")}
@@ -105,7 +113,9 @@ def gated(tmp_path_factory):
                 time.sleep(0.5)
                 marks["off_window"] = (marks["t_start"], time.monotonic())
                 control.start_recording(path, name="gate test", note="n", actor="op")
-                marks["enable_result"] = control.set_output(True, actor="ctl")
+                # The status may leave OK for a moment on a loaded machine (a late scan):
+                # the request is refused then, as it should be, and asked again.
+                assert _wait(lambda: _enable(control, marks)), "never enabled"
                 t_on = time.monotonic()
                 control.add_event("note", "gangway connected", actor="op", data={"id": 7})
                 time.sleep(0.6)
@@ -120,7 +130,7 @@ def gated(tmp_path_factory):
                 except CommandRefused as err:
                     marks["refused_degraded"] = str(err)
                 assert _wait(lambda: runner.live_status() == "OK"), "no recovery"
-                control.set_output(True, actor="ctl")
+                assert _wait(lambda: _enable(control, {})), "never enabled after recovery"
                 marks["reset"] = control.reset_reference(actor="op")
                 marks["after_reset_status"] = runner.live_status()
                 marks["after_reset_enabled"] = gate.enabled
