@@ -17,7 +17,7 @@ def test_a_token_is_stored_only_as_a_salted_hash(tmp_path):
     other = auth.create_token(store, "bridge", Role.viewer)
     store.close()
     raw = b"".join(p.read_bytes() for p in tmp_path.iterdir() if p.is_file())
-    secret = token.rsplit("_", 1)[-1]
+    secret = token.removeprefix(auth.TOKEN_PREFIX).partition("_")[2]  # it may hold "_" too
     assert secret.encode() not in raw and token.encode() not in raw
     store = StateStore(tmp_path)
     who = auth.verify_token(store, token)
