@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,6 +12,7 @@ from lru_core.config.preprocess import BoundingBox, PreprocessConfig
 from lru_core.landmarks import detect_arcs, detect_landmarks, detect_lines
 from lru_core.preprocess import preprocess_scan
 from lru_core.types import default_rig
+from tests.helpers.lms511_capture import LMS511
 from tests.helpers.scan_scenes import (
     EllipticPrism,
     Pillar,
@@ -27,7 +27,6 @@ from tests.helpers.scan_scenes import (
 H = default_rig().scanners["horizontal"]
 CFG = LandmarkConfig()
 STEP = np.deg2rad(1 / 6)
-LMS511_JSON = Path(__file__).resolve().parents[3] / "shared" / "data" / "sick" / "20210301_lms511.pcapng.json"
 
 
 def _detect(scene, seed=0, cfg=CFG, mixed=0.5, pre_cfg=PreprocessConfig()):
@@ -134,7 +133,7 @@ def test_lines_then_arcs_share_no_points():
 
 def _decode_real_scans(limit: int = 3):
     """A tiny CoLa-B parse of LMDscandata telegrams (sensor-protocols.md §1.6)."""
-    data = json.loads(LMS511_JSON.read_text())
+    data = json.loads(LMS511.read_text())
     out = []
     for entry in data:
         payload = bytes.fromhex(entry["_source"]["layers"]["tcp"]["tcp.payload"].replace(":", ""))
@@ -154,7 +153,7 @@ def _decode_real_scans(limit: int = 3):
     return out
 
 
-@pytest.mark.skipif(not LMS511_JSON.exists(), reason="real LMS511 capture not available")
+@pytest.mark.skipif(not LMS511.exists(), reason="real LMS511 capture not available")
 def test_real_lms511_scan_runs_through_the_landmark_stage():
     from lru_core.types import LaserScan
 

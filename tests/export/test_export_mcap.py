@@ -21,9 +21,9 @@ from lru_core.export import export_mcap
 from lru_core.frames import rpy_to_matrix
 from lru_core.recording import RecordingReader, RecordingWriter
 from lru_core.types import ImuSample, LaserScan, Mount, Pose, PoseStatus, Rig
+from tests.helpers.lms511_capture import LMS511
 
 REPO = Path(__file__).resolve().parents[2]
-LMS511 = REPO.parent / "shared" / "data" / "sick" / "20210301_lms511.pcapng.json"
 EVENTS_SQL = (
     "CREATE TABLE IF NOT EXISTS events (t REAL NOT NULL, utc TEXT NOT NULL, kind TEXT NOT NULL, "
     "actor TEXT, message TEXT NOT NULL, data TEXT)"
