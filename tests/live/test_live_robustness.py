@@ -86,9 +86,27 @@ def _run(duration: float, actions, imu_faults: ImuUdpFaults | None = None,
     return trace
 
 
-def _max_step(outputs) -> float:
+def _max_step(outputs) -> tuple[float, str]:
+    """The largest jump between consecutive outputs, and where it was.
+
+    A jump is the position change that the pose's own velocity over the time between the two
+    outputs does not explain: a machine that stalls for a moment (IMU samples dropped from a
+    full socket buffer) spaces outputs further apart in time, which is no jump.
+    """
+    if len(outputs) < 2:
+        return 0.0, "fewer than two outputs"
+    t = np.array([p.t for _, p, _ in outputs])
     pos = np.array([p.position for _, p, _ in outputs])
-    return float(np.max(np.linalg.norm(np.diff(pos, axis=0), axis=1))) if len(pos) > 1 else 0.0
+    vel = np.array([p.velocity for _, p, _ in outputs])
+    dt = np.diff(t)
+    unexplained = np.diff(pos, axis=0) - 0.5 * (vel[1:] + vel[:-1]) * dt[:, None]
+    steps = np.linalg.norm(unexplained, axis=1)
+    i = int(np.argmax(steps))
+    (_, before, _), (_, after, imu) = outputs[i], outputs[i + 1]
+    where = (f"{steps[i]:.3f} m at t={after.t:.2f} s (dt {dt[i] * 1e3:.0f} ms, "
+             f"{'IMU' if imu else 'laser'} update, {before.status.name}->{after.status.name}, "
+             f"position {np.round(before.position, 3)} -> {np.round(after.position, 3)})")
+    return float(steps[i]), where
 
 
 def _health(trace: Trace, name: str):
@@ -149,7 +167,8 @@ def test_pose_recovers_to_ok_without_a_jump(unplugged: Trace) -> None:
     last = unplugged.between(t_end - 0.3, t_end + 1)
     assert last and all(p.status == PoseStatus.OK for _, p, _ in last)
     after_ok = [o for o in unplugged.outputs if o[0] >= unplugged.marks["unplug"] - 0.5]
-    assert _max_step(after_ok) < MAX_STEP_M
+    step, where = _max_step(after_ok)
+    assert step < MAX_STEP_M, where
 
 
 def test_one_scanner_down_degrades_the_live_status(unplugged: Trace) -> None:
@@ -237,5 +256,6 @@ def test_imu_dropouts_and_sender_clock_jump(jump_s: float) -> None:
     assert np.all(np.diff(t) > 0)
     assert np.max(np.diff(t)) < 0.1, "the pose continues across the jump without a time gap"
     ok = [o for o in trace.outputs if o[1].status == PoseStatus.OK]
-    assert _max_step(trace.outputs[trace.outputs.index(ok[0]):]) < MAX_STEP_M
+    step, where = _max_step(trace.outputs[trace.outputs.index(ok[0]):])
+    assert step < MAX_STEP_M, where
     assert trace.outputs[-1][1].status == PoseStatus.OK
