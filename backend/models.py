@@ -61,6 +61,8 @@ class ProcessPriority(_Response):
     requested: int | None = Field(None, description="Niceness asked for (null: none).")
     applied: bool = Field(False, description="Whether it was granted.")
     nice: int | None = Field(None, description="The niceness in force.")
+    fifo: int | None = Field(None, description="The SCHED_FIFO priority in force (null: the "
+                             "normal policy; console.realtime_fifo_priority).")
     detail: str = ""
 
 

@@ -14,13 +14,23 @@ a millisecond of scan → telegram latency. So:
   which is always allowed, except the supervisor's thread and its channel thread: a process
   inherits the niceness of the thread that spawns it, so the next real-time process still
   starts at the default and asks again.
+
+Niceness alone left scan → telegram p99 about 4 ms worse with the console's load than
+``lru run`` alone: the kernel's fair scheduler (EEVDF) lets a running thread of the web
+process finish its slice before a woken pipeline thread gets the core. So the real-time
+process also asks for ``SCHED_FIFO`` at ``console.realtime_fifo_priority``
+(:func:`fifo_threads`), under which a woken sensor or pipeline thread takes a core at
+once. Linux keeps 5 % of every second for normal threads (``sched_rt_runtime_us``). Not
+with ``SCHED_RESET_ON_FORK``: the kernel applies it to new threads too, and the threads
+started later must inherit the policy; the process starts no child after this point (the
+emulated sensors' child, if any, is older).
 """
 
 from __future__ import annotations
 
 import os
 from collections.abc import Iterable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import Any
 
 
@@ -36,6 +46,8 @@ class PriorityResult:
     """The niceness in force: ``requested`` when applied, else the calling thread's (None:
     not on Linux)."""
     detail: str
+    fifo: int | None = None
+    """The ``SCHED_FIFO`` priority in force (None: the normal policy)."""
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -85,3 +97,27 @@ def renice_threads(nice: int | None, *, exclude: Iterable[int] = (),
             return PriorityResult(nice, False, current_nice(),
                                   f"niceness {nice} failed: {err.strerror}")
     return PriorityResult(nice, True, nice, f"niceness {nice} on {changed} threads")
+
+
+def fifo_threads(priority: int | None, result: PriorityResult) -> PriorityResult:
+    """Put every thread of this process under ``SCHED_FIFO`` at ``priority`` (threads
+    started later inherit it), and say so in ``result`` (the niceness outcome); never
+    raises. None: leave the policy as it is."""
+    if priority is None:
+        return result
+    tids = _threads()
+    if not tids or not hasattr(os, "sched_setscheduler"):
+        return replace(result, detail=f"{result.detail}; SCHED_FIFO needs Linux")
+    changed = 0
+    for tid in tids:
+        try:
+            os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
+            changed += 1
+        except ProcessLookupError:
+            continue
+        except OSError as err:
+            hint = " (needs root or CAP_SYS_NICE)" if isinstance(err, PermissionError) else ""
+            return replace(result, detail=f"{result.detail}; SCHED_FIFO {priority} "
+                           f"refused{hint}: {err.strerror}")
+    return replace(result, fifo=priority,
+                   detail=f"{result.detail}; SCHED_FIFO {priority} on {changed} threads")

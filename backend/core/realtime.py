@@ -20,8 +20,8 @@ the GIL: latency statistics, the status (~5 Hz), each output as 49 raw floats
 the raw scene (:func:`~.scene_frame.raw_scanner_body`: the console places the points in
 L); with no console attached it builds no frame at all. Each console then has its own
 sender thread and bounded queue (:class:`~backend.core.channel.ChannelServer`). The
-process also runs ahead of the web process on the CPU (``console.realtime_nice``,
-:mod:`.priority`). A slow or dead console loses frames; the
+process also runs ahead of the web process on the CPU (``console.realtime_nice`` and,
+live or simulated, ``SCHED_FIFO``: :mod:`.priority`). A slow or dead console loses frames; the
 live path never notices. Commands run on one command thread, each answered by an ``ack``;
 what they do to the pipeline runs on the pipeline thread between samples
 (:class:`~lru_core.live.control.LiveControl`). So does the status snapshot, 5 times a second
@@ -51,7 +51,7 @@ from lru_core.live.status import LatencyStats, RateMeter
 
 from .channel import PROTOCOL_VERSION, ChannelServer, encode_frame
 from .output_frame import output_body
-from .priority import renice_threads
+from .priority import fifo_threads, renice_threads
 from .scene_frame import raw_scanner_body
 
 log = logging.getLogger("backend.core.realtime")
@@ -520,7 +520,9 @@ def main(argv: list[str] | None = None) -> int:
             # All threads so far are the live path's (sensors, recorder); the pipeline
             # thread is this one, and the publisher's and channel's threads inherit it.
             priority = renice_threads(config.console.realtime_nice)
-            if config.console.realtime_nice is not None and not priority.applied:
+            if args.replay is None:  # a replay is CPU-bound: never over the web process
+                priority = fifo_threads(config.console.realtime_fifo_priority, priority)
+            if "refused" in priority.detail or "failed" in priority.detail:
                 log.warning("real-time priority: %s", priority.detail)
             publisher = Publisher(
                 session,

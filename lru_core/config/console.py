@@ -119,6 +119,16 @@ class ConsoleConfig(StrictModel):
             "web process lowers itself to web_nice_fallback instead. Null: leave both as is."
         ),
     )
+    realtime_fifo_priority: int | None = Field(
+        10, ge=1, le=99,
+        description=(
+            "SCHED_FIFO priority the real-time process's threads ask for with a live or "
+            "simulated source (Linux; needs root or CAP_SYS_NICE; refused, niceness alone, "
+            "said in /status `priority`). A woken sensor or pipeline thread then takes a core "
+            "at once instead of after a web thread's slice. Not for a replay, which runs as "
+            "fast as it may and would starve the web process. Null: niceness only."
+        ),
+    )
     web_nice_fallback: int | None = Field(
         5, ge=0, le=19,
         description=(

@@ -67,4 +67,4 @@ def test_the_web_process_lowers_itself_only_when_the_realtime_priority_was_refus
     assert seen["again_main"] == fallback
     assert seen["scene"] == fallback  # web work, though started from the spared thread
     assert seen["web"] == {"requested": 5, "applied": True, "nice": 5,
-                           "detail": "niceness 5 on 2 threads"}
+                           "detail": "niceness 5 on 2 threads", "fifo": None}
