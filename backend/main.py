@@ -92,7 +92,8 @@ async def _watch(ctx: ConsoleContext) -> None:
             if link != last_link:
                 if last_link is not None:
                     ctx.events.record("link", f"real-time process link {last_link} -> {link}",
-                                      actor=None, to_recording=False)
+                                      actor=None, data={"from": last_link, "to": link},
+                                      to_recording=False)
                 last_link = link
             if link != "ATTACHED":
                 continue

@@ -202,6 +202,10 @@ class Event(BaseModel):
     actor: str | None
     message: str
     data: Any = None
+    level: Literal["info", "warning", "alarm"] = Field(
+        "info", description="alarm: every output gate change, the real-time link lost, a "
+        "recording stopped by low disk space or cut off; warning: a refused gate switch, a "
+        "failed login, a filter recovery, a reference reset; else info.")
 
 
 class Events(BaseModel):

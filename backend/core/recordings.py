@@ -225,5 +225,6 @@ class Recordings:
             self._finish(rec, "complete" if clean else "interrupted")
         if not clean:
             self.events.record("recording", f"recording {rec.id} interrupted: the real-time "
-                               "process stopped writing it", actor=None, data={"id": rec.id},
+                               "process stopped writing it", actor=None,
+                               data={"id": rec.id, "interrupted": True},
                                to_recording=False)

@@ -82,9 +82,35 @@ class EventRecord:
     message: str
     data: Any
 
+    @property
+    def level(self) -> str:
+        return event_level(self.kind, self.data)
+
     def as_dict(self) -> dict[str, Any]:
         return {"id": self.id, "utc": self.utc, "kind": self.kind, "actor": self.actor,
-                "message": self.message, "data": self.data}
+                "message": self.message, "data": self.data, "level": self.level}
+
+
+EVENT_LEVELS = ("info", "warning", "alarm")
+
+
+def event_level(kind: str, data: Any) -> str:
+    """``alarm`` for what changes what the gangway control may rely on (every output gate
+    change, the real-time link lost, a recording stopped by low disk space or cut off),
+    ``warning`` for what an operator should look at (a refused gate switch, a failed
+    login, a filter recovery, a reference reset), else ``info``. Derived from the kind and
+    the data each emitter gives, so that events stored before levels existed get one too."""
+    d = data if isinstance(data, dict) else {}
+    if kind == "gate":
+        return "warning" if "refused" in d else "alarm"
+    if kind == "link":
+        return "alarm" if d.get("to") == "LOST" else "info"
+    if kind == "recording" and (d.get("interrupted")
+                                or str(d.get("reason", "")).startswith("low disk")):
+        return "alarm"
+    if kind in ("fusion", "reference") or (kind == "login" and d.get("failed")):
+        return "warning"
+    return "info"
 
 
 @dataclass(frozen=True)

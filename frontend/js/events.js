@@ -4,13 +4,19 @@
 import { get } from "./api.js";
 
 const MAX_ITEMS = 300;
-const WARN_KINDS = new Set(["warning", "gate", "status", "disk"]);
+const WARN_KINDS = new Set(["warning", "status"]);
 
 export class EventLog {
   constructor() {
     this.list = document.getElementById("event-log");
     this.since = null;
     this.seen = new Set();
+    // Alarms that came while this page was open, newest last, until acknowledged. The
+    // history the first poll brings is only listed: it happened before anyone was watching.
+    this.primed = false;
+    this.unacknowledged = [];
+    this.alarm = document.getElementById("alarm-banner");
+    document.getElementById("alarm-ack").addEventListener("click", () => this.acknowledge());
     setInterval(() => this.poll(), 1000);
   }
 
@@ -20,9 +26,27 @@ export class EventLog {
     try { data = await get(`/events${q}`); } catch (e) { return; }
     const items = Array.isArray(data) ? data : data.events || [];
     for (const ev of items) this.add(ev);
+    this.primed = true;
   }
 
-  /** One backend event: {t | id, utc, kind, actor, message, data}. */
+  acknowledge() {
+    if (!this.unacknowledged.length) return;
+    this.local("alarm", `${this.unacknowledged.length} alarm(s) acknowledged`);
+    this.unacknowledged = [];
+    this.renderAlarm();
+  }
+
+  renderAlarm() {
+    const n = this.unacknowledged.length;
+    this.alarm.hidden = n === 0;
+    if (!n) return;
+    const last = this.unacknowledged[n - 1];
+    this.alarm.querySelector(".alarm-text").textContent =
+      `${String(last.utc || "").slice(11, 19)} ${last.message || last.kind}`;
+    this.alarm.querySelector(".alarm-more").textContent = n > 1 ? `(+${n - 1} more)` : "";
+  }
+
+  /** One backend event: {id, utc, kind, actor, message, data, level}. */
   add(ev) {
     // Only stored events (with an id) are shown: the real-time process's own event frames
     // reach the stream raw too, and come back stored, with an id, a moment later.
@@ -32,6 +56,10 @@ export class EventLog {
     this.seen.add(key);
     if (this.since === null || ev.id > this.since) this.since = ev.id;
     this.render(ev.utc || new Date().toISOString(), ev.kind || "event", ev.message || "", ev.actor, ev.level);
+    if (ev.level === "alarm" && this.primed) {
+      this.unacknowledged.push(ev);
+      this.renderAlarm();
+    }
   }
 
   /** Something this page saw itself. */

@@ -120,6 +120,10 @@ def test_the_output_gate_needs_control_and_status_ok(console):
                              if e["kind"] == "gate" and e["actor"] == "test-control"], 10.0,
                     "gate events")
     assert len(gate) >= 2
+    # every gate change is an alarm; a refused switch only a warning
+    assert {e["level"] for e in gate if "refused" not in (e["data"] or {})} == {"alarm"}
+    refused = [e for e in gate if "refused" in (e["data"] or {})]
+    assert all(e["level"] == "warning" for e in refused)
     # a reference reset switches the gate off by itself (control only)
     assert c.post(f"{API}/reference/reset", headers=console.headers("operator")
                   ).status_code == 403

@@ -5,6 +5,8 @@ from __future__ import annotations
 import sqlite3
 import threading
 
+import pytest
+
 from backend.core.state_store import RecordingRecord, StateStore, utc_now
 
 
@@ -63,3 +65,24 @@ def test_revoking_a_token_ends_its_browser_sessions(tmp_path):
     assert store.session(b"x") is not None
     assert store.revoke_token("a") and not store.revoke_token("a")
     assert store.session(b"x") is None and not store.has_tokens()
+
+
+@pytest.mark.parametrize(("kind", "data", "level"), [
+    ("gate", {"enabled": False, "reason": "status not OK for 2.0 s"}, "alarm"),
+    ("gate", {"enabled": True, "refused": "status is DEGRADED"}, "warning"),
+    ("link", {"from": "ATTACHED", "to": "LOST"}, "alarm"),
+    ("link", {"from": "LOST", "to": "ATTACHED"}, "info"),
+    ("recording", {"path": "a.sqlite", "reason": "low disk space: 0.40 GB free"}, "alarm"),
+    ("recording", {"id": "x", "interrupted": True}, "alarm"),
+    ("recording", {"path": "a.sqlite", "reason": "operator"}, "info"),
+    ("login", {"client": "10.0.0.9", "failed": True}, "warning"),
+    ("login", None, "info"),
+    ("fusion", {"reason": "rejected_in_a_row"}, "warning"),
+    ("note", "not a dict", "info"),
+])
+def test_event_levels_follow_kind_and_data_also_for_events_read_back(tmp_path, kind, data,
+                                                                       level):
+    store = StateStore(tmp_path)
+    store.add_event(kind, "m", actor=None, data=data)
+    (event,) = StateStore(tmp_path).events()
+    assert event.level == level and event.as_dict()["level"] == level

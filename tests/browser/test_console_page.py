@@ -299,6 +299,34 @@ def test_writes_without_login_are_refused_and_say_why(page_of, console):
     probe.check()
 
 
+def test_a_gate_change_raises_an_alarm_that_stays_until_acknowledged(page_of, console):
+    page, probe = page_of()
+    wait_live(page)
+    login(page, console.make_token("bridge-control", "control"), "control")
+    toggle, banner = page.get_by_test_id("gate-toggle"), page.get_by_test_id("alarm-banner")
+    page.wait_for_function("() => window.__lru.log.primed")
+    assert banner.is_hidden()  # the log's history raises nothing
+
+    def switched(word: str) -> bool:
+        # refused (409) while the status is out of OK for a moment on a loaded machine: again
+        if page.get_by_test_id("gate-state").inner_text() == word:
+            return True
+        if not toggle.is_disabled():
+            toggle.click()
+        return False
+
+    assert wait_until(lambda: switched("ON"), 90.0, 1.0), "the gate never went on"
+    banner.wait_for(state="visible", timeout=10000)
+    assert "output enabled" in page.get_by_test_id("alarm-text").inner_text()
+    assert page.locator("[data-testid=event-log] li[data-level=alarm][data-kind=gate]").count()
+    page.get_by_test_id("alarm-ack").click()
+    assert banner.is_hidden()
+    assert wait_until(lambda: switched("OFF"), 30.0, 1.0)
+    banner.wait_for(state="visible", timeout=10000)
+    assert "output disabled" in page.get_by_test_id("alarm-text").inner_text()
+    probe.check()
+
+
 def test_palette_switch_changes_luminance_and_survives_reload(page_of):
     page, probe = page_of()
     wait_live(page)

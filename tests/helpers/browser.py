@@ -69,16 +69,17 @@ class Console:
         )
         self.proc: subprocess.Popen | None = None
         self.rt_pids: set[int] = set()
-        self.token = self._make_token()
+        self.token = self.make_token(OPERATOR, "operator")
         self.log = workdir / "console.log"
 
-    def _make_token(self) -> str:
+    def make_token(self, name: str, role: str) -> str:
+        """A new token in the console's state file (before or while it runs)."""
         from backend.core.auth import create_token
         from backend.core.state_store import StateStore
 
         store = StateStore(self.state_dir)
         try:
-            return create_token(store, OPERATOR, "operator")
+            return create_token(store, name, role)
         finally:
             store.close()
 
@@ -205,9 +206,9 @@ def wait_until(fn, timeout_s: float = 5.0, step_s: float = 0.05):
     return v
 
 
-def login(page, token: str) -> None:
+def login(page, token: str, role: str = "operator") -> None:
     page.get_by_test_id("login-token").fill(token)
     page.get_by_test_id("login-submit").click()
     page.wait_for_function(
-        "() => document.querySelector('[data-testid=login-state]').dataset.role === 'operator'",
-        timeout=20000)
+        "(role) => document.querySelector('[data-testid=login-state]').dataset.role === role",
+        arg=role, timeout=20000)

@@ -29,7 +29,7 @@ def login(body: LoginIn, request: Request, response: Response, ctx: ContextDep) 
     if who is None:
         ctx.limiter.failed(client)
         ctx.events.record("login", f"failed login from {client}", actor=None,
-                          data={"client": client}, to_recording=False)
+                          data={"client": client, "failed": True}, to_recording=False)
         raise HTTPException(401, "unknown or revoked token")
     ttl_s = ctx.settings.config.console.auth.session_ttl_s
     value, expires = create_session(ctx.store, who, ttl_s)
