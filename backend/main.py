@@ -14,6 +14,7 @@ import asyncio
 import contextlib
 import importlib
 import logging
+import sys
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from pathlib import Path
@@ -136,6 +137,8 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
 
     ctx: ConsoleContext = app.state.console
     settings = ctx.settings
+    previous_switch_interval = sys.getswitchinterval()
+    sys.setswitchinterval(settings.config.console.gil_switch_interval_s)
     ctx.session = ConsoleSession(settings.config, source=settings.source,
                                  config_path=settings.config_path)
     ctx.events.session = ctx.session
@@ -168,6 +171,7 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         ctx.events.session = None
         ctx.events.close()
         ctx.store.close()
+        sys.setswitchinterval(previous_switch_interval)
 
 
 def _offline_docs(app: FastAPI) -> None:

@@ -136,6 +136,16 @@ class ConsoleConfig(StrictModel):
             "own priority (raising niceness is always allowed). Null: never."
         ),
     )
+    gil_switch_interval_s: float = Field(
+        0.0005, gt=0.0, le=0.1,
+        description=(
+            "The web process's Python thread switch interval (sys.setswitchinterval), s. "
+            "Below the 5 ms default so that the event loop, woken by an output from the "
+            "real-time process, gets the interpreter within a fraction of a millisecond "
+            "while the scene or landing-assist thread computes (as live.gil_switch_interval_s "
+            "does for the real-time process)."
+        ),
+    )
     auth: ConsoleAuthConfig = ConsoleAuthConfig()
     output: ConsoleOutputConfig = ConsoleOutputConfig()
     scene: ConsoleSceneConfig = ConsoleSceneConfig()
