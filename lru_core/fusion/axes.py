@@ -21,6 +21,7 @@ from collections.abc import Iterable, Sequence
 
 import numba
 import numpy as np
+from numpy.typing import NDArray
 
 from ..config.axes import AxesConfig
 from ..types import PoseAxis, PoseMeasurement
@@ -90,6 +91,8 @@ class AxisTracker:
         self._max_sigma_rad = math.radians(cfg.measured_sigma_deg)
         self._after_s = float(cfg.unmeasured_after_s)
         self._last = [-math.inf] * 6
+        self._last_any = -math.inf
+        self._floors = (cfg.measured_sigma_m,) * 3 + (self._max_sigma_rad,) * 3
         self._always = _mask(self.unobservable_axes)
         self._never = _mask(self.gravity_axes)
 
@@ -100,9 +103,38 @@ class AxisTracker:
     def observe(self, m: PoseMeasurement) -> None:
         """An accepted laser measurement at ``m.t``."""
         t = float(m.t)
+        self._last_any = max(self._last_any, t)
         for a in measured_axes(m, self.cfg.measured_sigma_m, self._max_sigma_rad):
             if t > self._last[a]:
                 self._last[a] = t
+
+    def widen(self, covariance: NDArray[np.float64], unmeasured: frozenset[int],
+              t: float) -> NDArray[np.float64]:
+        """``covariance`` (6×6) with the σ of every axis that is unmeasured *while the laser
+        measures the others* raised to at least the bound that would have counted it
+        measured (``measured_sigma_m`` / ``_deg``).
+
+        Such an axis is held only through a combination: heave from ``z + range · pitch``
+        of a surface 8 m away, with the pitch from gravity. Its σ then says millimetres
+        while its error is the pitch's times the range (the thesis sled cases: 0.5 cm of
+        heave at σ 0.2 cm), and "not measured" must not come with a confident number. In
+        a coast (no laser at all) the filter's own growing σ is the honest one and stays.
+        Row and column are scaled together: correlations and positive definiteness stay."""
+        if not unmeasured or float(t) - self._last_any > self._after_s:
+            return covariance
+        sigma = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
+        scale = np.ones(6)
+        widened = covariance
+        for a in unmeasured:
+            floor = self._floors[a]
+            if sigma[a] >= floor:
+                continue
+            if sigma[a] > 0.0:
+                scale[a] = floor / sigma[a]
+            else:
+                widened = widened.copy()
+                widened[a, a] = floor * floor
+        return widened * np.outer(scale, scale)
 
     def unmeasured(
         self, t: float, position_sigmas: Sequence[float] | None = None

@@ -1158,7 +1158,8 @@ class Eskf(FilterBookkeeping):
         status, unmeasured = self._tracker.judge(t, self._position_sigmas())
         return Pose(
             t=t, position=p, rpy=rpy, velocity=x.v.copy(), angular_rate=rate,
-            covariance=cov, status=status, unmeasured=unmeasured,
+            covariance=self._tracker.axes.widen(cov, unmeasured, t),
+            status=status, unmeasured=unmeasured,
         )
 
 

@@ -237,7 +237,7 @@ class LaserOnlyKf(FilterBookkeeping):
             rpy=pose[3:].copy(),
             velocity=np.array([x[LaserOnlyIdx.VX], x[LaserOnlyIdx.VY], 0.0]),
             angular_rate=np.array([0.0, 0.0, x[LaserOnlyIdx.YAW_RATE]]),
-            covariance=0.5 * (cov + cov.T),
+            covariance=self._tracker.axes.widen(0.5 * (cov + cov.T), unmeasured, t),
             status=status,
             unmeasured=unmeasured,
         )

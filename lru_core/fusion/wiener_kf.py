@@ -340,7 +340,7 @@ class ThesisWienerKf(FilterBookkeeping):
             rpy=np.array([x[WienerIdx.ROLL], self._pitch, self._yaw]),
             velocity=x[list(WIENER_VELOCITIES)].copy(),
             angular_rate=self._rate.copy(),
-            covariance=cov,
+            covariance=self._tracker.axes.widen(cov, unmeasured, t),
             status=status,
             unmeasured=unmeasured,
         )

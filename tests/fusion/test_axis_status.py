@@ -40,6 +40,32 @@ def test_measured_axes_come_from_the_information_not_from_which_columns_are_set(
     assert measured_axes(_rows(unit[Z], sigma=0.2), 0.05, 0.005) == ()
 
 
+def test_an_axis_held_only_in_combination_gets_the_measured_bound_as_its_sigma():
+    from lru_core.config.axes import AxesConfig
+    from lru_core.fusion.axes import AxisTracker
+
+    cfg = AxesConfig()
+    tracker = AxisTracker(cfg)
+    tracker.reset_reference(0.0)
+    unit = np.eye(6)
+    cov = np.diag([1e-6, 1e-6, 4e-6, 1e-7, 1e-7, 1e-7])
+    cov[2, 4] = cov[4, 2] = 0.4 * np.sqrt(4e-6 * 1e-7)  # heave correlated with pitch
+    # x, y and yaw measured at 10 Hz; heave only with pitch (a surface 8 m away: z + 8 pitch)
+    for k in range(30):
+        m = _rows(unit[X], unit[Y], unit[YAW], unit[Z] + 8.0 * unit[PITCH], sigma=0.002)
+        tracker.observe(PoseMeasurement(0.1 * k, "s", m.z, m.H, m.R))
+    unmeasured = tracker.unmeasured(3.0)
+    assert Z in unmeasured and X not in unmeasured
+    wide = tracker.widen(cov, unmeasured, 3.0)
+    sigma = np.sqrt(np.diag(wide))
+    assert sigma[Z] == pytest.approx(cfg.measured_sigma_m)
+    assert np.allclose(sigma[[X, Y, YAW]], np.sqrt(np.diag(cov))[[X, Y, YAW]])
+    corr = wide[Z, PITCH] / (sigma[Z] * sigma[PITCH])
+    assert corr == pytest.approx(0.4) and np.all(np.linalg.eigvalsh(wide) > 0)
+    # A coast (no laser for longer than unmeasured_after_s): the filter's own σ stays.
+    assert tracker.widen(cov, tracker.unmeasured(9.0), 9.0) is cov
+
+
 def _pose(status=PoseStatus.OK, unmeasured=frozenset()):
     return Pose(2.0, np.array([0.1, -0.2, 0.3]), np.deg2rad([1.0, -2.0, 3.0]), np.zeros(3),
                 np.zeros(3), np.eye(6) * 1e-4, status, unmeasured=frozenset(unmeasured))
