@@ -20,9 +20,11 @@ Scene tree (paths a newcomer can find in the viser client's scene panel)::
     /boxes/gizmo                   transform controls of the selected box
     /landing/marker                the landing point
 
-Writes from the 3-D view (box moves and sizes, the landing point) go through callbacks the
-app wiring supplies (the same functions the REST routes call), as the actor who unlocked
-the view with an operator token in its "Edit" panel.
+Writes from the 3-D view go through callbacks the app wiring supplies (the same functions the
+REST routes call). Box moves and sizes: as the actor who unlocked the view with an operator
+token in its "Edit" panel. The landing point: the operator arms a pick in the browser panel
+(``POST /api/v1/landing/pick``, where the login already is), and the next click on the view
+sets it, as that operator (:meth:`ConsoleScene.arm_landing_pick`).
 """
 
 from __future__ import annotations
@@ -48,6 +50,8 @@ log = logging.getLogger(__name__)
 
 TRAIL_S = 10.0
 PICK_RADIUS_M = 0.6
+PICK_TIMEOUT_S = 60.0
+"""An armed landing pick that saw no click on the structure for this long disarms, s."""
 INITIAL_CAMERA_POSITION = (-9.0, -6.0, 7.0)
 """Where a new client's camera starts, L (m): behind and above the LRU..."""
 INITIAL_CAMERA_LOOK_AT = (9.0, 0.0, 0.0)
@@ -72,6 +76,15 @@ SetLandingPoint = Callable[[tuple[float, float, float], str], Any]
 """(point in L, m; actor) → anything; raises with a message on refusal."""
 Authorize = Callable[[str], "str | None"]
 """operator token → actor name when it may write, else None."""
+
+
+@dataclass
+class _LandingPick:
+    """An armed landing pick: who armed it, until when (monotonic s)."""
+
+    actor: str
+    deadline: float
+    timeout_s: float
 
 
 @dataclass
@@ -167,6 +180,9 @@ class ConsoleScene:
         self.latest: SceneFrame | None = None
         self.landing_point_l: tuple[float, float, float] | None = None
         self._actors: dict[int, str] = {}
+        self._pick_lock = threading.Lock()
+        self._pick: _LandingPick | None = None
+        self._pick_outcome: dict[str, Any] = {"message": "not armed", "point": None}
         self._scanners: dict[str, _ScannerNodes] = {}
         self._boxes: dict[str, list[dict[str, Any]]] = {}
         self._box_handles: dict[tuple[str, int], Any] = {}
@@ -193,7 +209,6 @@ class ConsoleScene:
         self.server.gui.main_panel.minimize()  # the panel's iframe is small: the scene first
         self.server.on_client_connect(self._on_client_connect)
         self.server.on_client_disconnect(lambda c: self._actors.pop(c.client_id, None))
-        self.server.scene.on_click()(self._on_click)
         self._thread = threading.Thread(target=self._run, name="lru-scene", daemon=True)
         self._thread.start()
 
@@ -223,6 +238,7 @@ class ConsoleScene:
         while not self._stop.is_set():
             self._wake.wait(timeout=period)
             self._wake.clear()
+            self._expire_landing_pick()
             now = time.monotonic()
             if now < next_t:  # at most rate_hz: a faster producer only replaces the slot
                 if self._stop.wait(next_t - now):
@@ -459,33 +475,95 @@ class ConsoleScene:
         i = geometry.nearest_to_ray(pts, ray_origin, ray_direction, max_distance_m=PICK_RADIUS_M)
         return None if i is None else pts[i].astype(np.float64)
 
-    def _on_click(self, event: Any) -> None:
-        if not self._gui_pick.value:
-            return
-        p = self.pick(event.ray_origin, event.ray_direction)
-        if p is None:
-            self._say(event.client, "no scan point near the click")
-            return
-        actor = self._actor(event.client)
-        if actor is None:
-            return
-        self.set_landing_point(p, actor, client=event.client)
+    def arm_landing_pick(self, actor: str, *, timeout_s: float = PICK_TIMEOUT_S) -> dict[str, Any]:
+        """Arm the 3-D view: its next click on the structure sets the landing point as
+        ``actor`` (an operator, checked by the caller). Disarms after that click or after
+        ``timeout_s``; arming again restarts the time. Returns :meth:`landing_pick_status`.
 
-    def set_landing_point(self, p: Any, actor: str, *, client: Any = None) -> None:
+        While armed viser's click events are on (the view's cursor shows it), else off, so a
+        click meant to orbit the camera never moves the point."""
+        server = self.server
+        assert server is not None, "start() first"
+        with self._pick_lock:
+            was_armed = self._pick is not None
+            self._pick = _LandingPick(actor=actor, deadline=time.monotonic() + timeout_s,
+                                      timeout_s=timeout_s)
+            self._pick_outcome = {"message": "click the structure in the 3-D view",
+                                  "point": None}
+            if not was_armed:
+                server.scene.on_click()(self._on_pick_click)
+        return self.landing_pick_status()
+
+    def disarm_landing_pick(self, message: str = "cancelled") -> dict[str, Any]:
+        """Disarm (no point is set); ``message`` is what the status then says."""
+        with self._pick_lock:
+            if self._pick is not None:
+                self._end_pick(message, None)
+        return self.landing_pick_status()
+
+    def landing_pick_status(self) -> dict[str, Any]:
+        """``armed``, by whom, seconds left, and the last outcome (``message``, ``point``)."""
+        with self._pick_lock:
+            pick = self._pick
+            left = None if pick is None else max(0.0, pick.deadline - time.monotonic())
+            return {"armed": pick is not None, "actor": None if pick is None else pick.actor,
+                    "remaining_s": left, "timeout_s": None if pick is None else pick.timeout_s,
+                    **self._pick_outcome}
+
+    def _end_pick(self, message: str, point: Any) -> None:
+        """Disarm (``_pick_lock`` held) and keep the outcome."""
+        self._pick = None
+        self._pick_outcome = {"message": message, "point": point}
+        if self.server is not None:
+            self.server.scene.remove_click_callback(self._on_pick_click)
+
+    def _expire_landing_pick(self) -> None:
+        with self._pick_lock:
+            pick = self._pick
+            if pick is not None and time.monotonic() > pick.deadline:
+                self._end_pick(f"timed out: no click on the structure in {pick.timeout_s:.0f} s",
+                               None)
+
+    def _on_pick_click(self, event: Any) -> None:
+        """viser's click (its thread pool): the armed pick takes the point nearest the ray."""
+        self._expire_landing_pick()
+        with self._pick_lock:
+            pick = self._pick
+            if pick is None:
+                return
+            p = self.pick(event.ray_origin, event.ray_direction)
+            if p is None:  # a miss keeps the pick armed: the operator clicks again
+                self._pick_outcome = {"message": "no scan point near the click: click on "
+                                                 "the structure", "point": None}
+                self._say(event.client, self._pick_outcome["message"])
+                return
+            self._end_pick("setting the landing point", None)  # one click, one point
+        shown, message = self.set_landing_point(p, pick.actor, client=event.client)
+        with self._pick_lock:
+            if self._pick is None:  # unless armed again meanwhile
+                self._pick_outcome = {"message": message,
+                                      "point": None if shown is None else list(shown)}
+
+    def set_landing_point(self, p: Any, actor: str, *, client: Any = None
+                          ) -> tuple[tuple[float, float, float] | None, str]:
+        """Set the point through the backend as ``actor``. Returns the point as set (after
+        any snap; None when the backend refused it) and the sentence said to the client."""
         point = (float(p[0]), float(p[1]), float(p[2]))
         cb = self.callbacks.set_landing_point
         if cb is not None:
             try:
                 result = cb(point, actor)
             except Exception as exc:
-                self._say(client, f"landing point refused: {exc}")
-                return
+                message = f"landing point refused: {exc}"
+                self._say(client, message)
+                return None, message
             # The landing assist may snap the point to a landmark: show where it really is.
             if isinstance(result, Mapping) and result.get("point") is not None:
                 point = tuple(float(v) for v in result["point"])  # type: ignore[assignment]
         self.show_landing_point(point)
-        self._say(client, f"landing point set at x {point[0]:.2f}, y {point[1]:.2f}, "
-                          f"z {point[2]:.2f} m (L)")
+        message = "landing point set at x {:.2f}, y {:.2f}, z {:.2f} m (L)".format(*point)
+        self._say(client, message)
+        return point, message
 
     def show_landing_point(self, point: Any) -> None:
         """Draw the landing marker at ``point`` (L, m), or hide it for None (no callback)."""
@@ -569,11 +647,8 @@ class ConsoleScene:
             self._gui_show_map = gui.add_checkbox("show landmark map", initial_value=True)
         with gui.add_folder("Edit", expand_by_default=False):
             self._gui_token = gui.add_text("operator token", initial_value="",
-                                           hint="Unlocks box edits and the landing point.")
+                                           hint="Unlocks box edits.")
             gui.add_button("unlock editing").on_click(self._on_unlock)
-            self._gui_pick = gui.add_checkbox(
-                "click sets landing point", initial_value=False,
-                hint="A click picks the scan point or landmark nearest to it.")
             self._gui_box = gui.add_dropdown("box", options=["(none)"], initial_value="(none)")
             self._gui_box.on_update(self._on_box_selected)
             self._gui_fields = {

@@ -5,9 +5,10 @@
 // backend's solution as GET /api/v1/landing gives it). No frame for STALE_MS greys the panel
 // out and says so: an old verdict is never shown as the current one.
 
-import { put, del } from "./api.js";
+import { get, post, put, del } from "./api.js";
 
 const STALE_MS = 1500;
+const PICK_POLL_MS = 400;
 const BACKOFF_MS = [250, 500, 1000, 2000, 3000];
 const JOINTS = ["telescope", "luff", "slew", "roll"];
 const el = (id) => document.getElementById(id);
@@ -136,6 +137,8 @@ export class LandingPanel {
     this.history = [];  // (verdict, joint states) transitions, for tests and the operator
     el("landing-set").addEventListener("click", () => this.setPoint());
     el("landing-clear").addEventListener("click", () => this.clearPoint());
+    el("landing-pick").addEventListener("click", () => this.togglePick());
+    this.pick = null;  // GET /landing/pick, while this page follows an armed pick
     setInterval(() => this.watch(), 250);
     this.connect();
   }
@@ -201,7 +204,7 @@ export class LandingPanel {
       ? `landing point x ${pt.point[0].toFixed(2)}, y ${pt.point[1].toFixed(2)}, z ${pt.point[2].toFixed(2)} m (L)` +
         (pt.landmark ? `, on ${pt.landmark} (snapped ${pt.snap_distance_m.toFixed(2)} m)` : "") +
         (pt.actor ? ` — set by ${pt.actor}` : "")
-      : "no landing point: click one in the 3-D view (Edit panel: unlock, then \"click sets landing point\") or type it";
+      : "no landing point: press \"pick in 3-D view\" and click the structure, or type it";
     drawPark(el("park-assist"), body);
     el("park-text").textContent = parkText(body.park);
     el("sea-state").textContent = seaText(body.sea_state);
@@ -225,6 +228,42 @@ export class LandingPanel {
     } catch (e) {
       msg.textContent = e.message;
     }
+  }
+
+  /** Arm the 3-D view (its next click sets the point), or cancel an armed pick. */
+  async togglePick() {
+    const armed = !!(this.pick && this.pick.armed);
+    try {
+      this.showPick(await post("/landing/pick", { armed: !armed }));
+    } catch (e) {
+      el("landing-pick-status").textContent = e.message;
+      return;
+    }
+    if (!armed) this.followPick();
+  }
+
+  /** Poll the pick's status until it is over (a click, the timeout, a cancel elsewhere). */
+  async followPick() {
+    if (this.following) return;
+    this.following = true;
+    try {
+      while (this.pick && this.pick.armed) {
+        await new Promise((r) => setTimeout(r, PICK_POLL_MS));
+        try { this.showPick(await get("/landing/pick")); } catch (e) { /* next time */ }
+      }
+    } finally {
+      this.following = false;
+    }
+  }
+
+  showPick(status) {
+    this.pick = status;
+    const node = el("landing-pick-status");
+    node.dataset.armed = status.armed ? "true" : "false";
+    el("landing-pick").textContent = status.armed ? "cancel pick" : "pick in 3-D view";
+    node.textContent = status.armed
+      ? `${status.message}… (${Math.ceil(status.remaining_s)} s left)`
+      : status.message === "not armed" ? "" : status.message;
   }
 
   async clearPoint() {

@@ -198,11 +198,22 @@ function sceneUrl(port) {
 async function loadScene() {
   const frame = document.getElementById("scene-frame");
   const note = document.getElementById("scene-note");
-  if (!sceneWanted) { note.hidden = false; note.textContent = "3-D view off (?scene=0)"; return; }
+  // The landing pick needs a 3-D view to click in.
+  const noPick = (why) => auth.setReason("landing-pick", why);
+  if (!sceneWanted) {
+    note.hidden = false; note.textContent = "3-D view off (?scene=0)";
+    noPick("the 3-D view is off on this page (?scene=0): type the point");
+    return;
+  }
   try {
     const s = await get("/scene");
     const port = s.viser_port;
-    if (!port) { note.hidden = false; note.textContent = s.message || "3-D view not running"; return; }
+    if (!port) {
+      note.hidden = false; note.textContent = s.message || "3-D view not running";
+      noPick("the 3-D view is not running: type the point");
+      return;
+    }
+    noPick("");
     note.hidden = true;
     if (port !== viserPort) {
       viserPort = port;

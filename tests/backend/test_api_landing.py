@@ -103,3 +103,55 @@ def test_clearing_the_point(client, tokens):
     body = wait_for(cleared, 10.0, "no landing point")
     assert body["verdict"] == "NOT POSSIBLE"
     assert "no landing point set" in body["reasons"]
+
+
+def test_the_landing_pick_is_armed_by_an_operator_and_one_click_sets_the_point(
+        console, client, tokens):
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    arm = {"armed": True}
+    assert client.post(f"{API}/landing/pick", json=arm).status_code == 401
+    assert client.post(f"{API}/landing/pick", json=arm,
+                       headers=bearer(tokens["viewer"])).status_code == 403
+    for bad in ({}, {"armed": "soon"}, {"armed": True, "timeout_s": 5}):
+        r = client.post(f"{API}/landing/pick", json=bad, headers=bearer(tokens["operator"]))
+        assert r.status_code == 422, bad
+    r = client.post(f"{API}/landing/pick", json=arm, headers=bearer(tokens["operator"]))
+    assert r.status_code == 200, r.text
+    assert r.json()["armed"] and r.json()["actor"] == "test-operator"
+    status = client.get(f"{API}/landing/pick", headers=bearer(tokens["viewer"])).json()
+    assert status["armed"] and status["message"] == "click the structure in the 3-D view"
+    events = client.get(f"{API}/events", headers=bearer(tokens["viewer"])).json()["events"]
+    assert any(e["kind"] == "landing_pick" and e["actor"] == "test-operator" for e in events)
+
+    # viser's click (what the browser sends, without the browser): a ray onto a scan point.
+    scene = console.ctx.scene
+    shown = wait_for(lambda: next(([n.shown_points] for n in scene._scanners.values()
+                                   if len(n.shown_points)), None), 20.0, "scan points shown")[0]
+    target = np.asarray(shown[len(shown) // 2], float)
+    origin = target + np.array([-6.0, -4.0, 5.0])
+    scene._on_pick_click(SimpleNamespace(client=None, ray_origin=origin,
+                                         ray_direction=target - origin))
+    status = client.get(f"{API}/landing/pick", headers=bearer(tokens["viewer"])).json()
+    assert not status["armed"] and status["message"].startswith("landing point set at x")
+    record = console.ctx.store.landing_point()
+    assert record["actor"] == "test-operator"
+    np.testing.assert_allclose(record["requested"], target, atol=1e-4)
+    np.testing.assert_allclose(status["point"], record["point"], atol=1e-6)
+
+    # Cancelled: no point, an event; cancelling a pick that is not armed logs nothing.
+    client.post(f"{API}/landing/pick", json=arm, headers=bearer(tokens["operator"]))
+    r = client.post(f"{API}/landing/pick", json={"armed": False},
+                    headers=bearer(tokens["operator"]))
+    assert r.status_code == 200 and not r.json()["armed"] and r.json()["message"] == "cancelled"
+
+    def picks():
+        events = client.get(f"{API}/events", headers=bearer(tokens["viewer"])).json()["events"]
+        return [e["message"] for e in events if e["kind"] == "landing_pick"]
+
+    before = picks()
+    assert before[-1] == "landing pick cancelled"
+    client.post(f"{API}/landing/pick", json={"armed": False}, headers=bearer(tokens["operator"]))
+    assert picks() == before

@@ -1,5 +1,6 @@
-"""Landing assist in the browser: the operator sets the landing point by clicking the boat
-landing tube in the 3-D view; as the vessel drifts away the verdict goes LANDING POSSIBLE →
+"""Landing assist in the browser: the operator presses "pick in 3-D view" on the panel's
+landing tab and sets the landing point by clicking the boat landing tube in the 3-D view; as
+the vessel drifts away the verdict goes LANDING POSSIBLE →
 MARGINAL → NOT POSSIBLE and the telescope bar shows amber before red.
 
 The drift is ``assist_drift_short`` (drift from 30 s, telescope red about 63 s in), simulated
@@ -81,9 +82,6 @@ def _gate_on(api, control_token):
     return wait_until(attempt, 120.0, 0.5)
 
 
-@pytest.mark.skip(reason="issue 10: not yet passed here: it reaches viser's drawn view, but "
-                  "the Edit folder never opened to the clicks (mobile bottom sheet at 1280 px, "
-                  "minimised panel at 1920 px); see tests/helpers/scene_click.py")
 @pytest.mark.timeout(1200)  # a deadline for a loaded machine; about a minute when quiet
 def test_click_landing_point_then_drift_goes_possible_marginal_not_possible(
     drift_console, browser
@@ -99,8 +97,7 @@ def test_click_landing_point_then_drift_goes_possible_marginal_not_possible(
     _json(f"{api}/replay", console.token, {"action": "pause"}, "POST")
     step("pose OK, gate on, replay paused")
 
-    # A bridge screen: in a narrower page viser's view is under its 576 px "mobile" width,
-    # where the controls are a bottom sheet whose folders did not open to clicks.
+    # A bridge screen, as the README's screenshot.
     ctx, page, probe = open_page(browser, console.url + "/", viewport=(1920, 1080))
     try:
         # The panel's scripts are running (else the login form would submit natively).
@@ -116,15 +113,27 @@ def test_click_landing_point_then_drift_goes_possible_marginal_not_possible(
             "() => document.querySelector('[data-testid=login-state]').dataset.role === "
             "'operator'")
         page.get_by_test_id("tab-landing").click()
-        scene.arm_landing_pick(console.token)
-        step("logged in; 3-D view unlocked, 'click sets landing point' ticked")
-        point = scene.click_point(TUBE_FRONT_L, api)
+        scene.arm()
+        assert "click the structure in the 3-D view" in page.get_by_test_id(
+            "landing-pick-status").text_content()
+        step("logged in; landing pick armed on the panel")
+        point = scene.pick_point(TUBE_FRONT_L, api)
         step(f"clicked: landing point {point}")
         # It is on the tube (snapped to its surface): about 7.8 m ahead, 1.25 m to port.
         assert abs(point[0] - 7.82) < 0.8 and abs(point[1] - 1.25) < 0.8, point
         page.wait_for_function(
             "() => document.querySelector('[data-testid=landing-point]').textContent"
             ".includes('landing point x')")
+        # The panel says the pick is over and where the point went; the click set it as the
+        # operator who armed it, and both are in the event log.
+        page.wait_for_function(
+            "() => { const s = document.querySelector('[data-testid=landing-pick-status]');"
+            " return s.dataset.armed === 'false' && s.textContent.includes('landing point set'); }")
+        events = _json(f"{api}/events")["events"]
+        assert any(e["kind"] == "landing_pick" and e["actor"] == "bridge-operator"
+                   for e in events), events[-5:]
+        assert any(e["kind"] == "landing_point" and e["actor"] == "bridge-operator"
+                   for e in events), events[-5:]
 
         # The drift, from the start: the reference resets, the gate goes on again once OK.
         _json(f"{api}/replay", console.token, {"action": "seek", "t": 0.0}, "POST")

@@ -1,21 +1,20 @@
 """Setting the landing point by clicking the console's 3-D view, as an operator does.
 
-The 3-D view is viser's client in the panel's ``scene-frame`` iframe. The operator opens its
-"Edit" folder, types an operator token, presses "unlock editing", ticks "click sets landing
-point", and clicks the structure; the backend picks the scan point or landmark nearest the
+The 3-D view is viser's client in the panel's ``scene-frame`` iframe. The logged-in operator
+presses "pick in 3-D view" on the panel's landing tab (``POST /api/v1/landing/pick``), then
+clicks the structure in the view; the backend picks the scan point or landmark nearest the
 click's ray (backend/scene/server.py). Used by tests/browser/test_landing_assist.py and by
 scripts/screenshot_landing.py, so the README's screenshot comes from the tested path.
 
 Waits are deadlines, never timings: on a loaded 2-core machine SwiftShader draws viser's view
-every few seconds. Every step looks for its effect (the message viser shows, the checkbox's
-state, the point the API reports) and repeats itself when it did not take.
+every few seconds. Every step looks for its effect (the pick armed on the panel, the point
+the API reports) and repeats itself when it did not take.
 """
 
 from __future__ import annotations
 
 import json
 import math
-import re
 import time
 import urllib.request
 from collections.abc import Sequence
@@ -52,11 +51,12 @@ def _unit(a):
     return [v / n for v in a]
 
 
-def landing_point(api: str) -> list[float] | None:
-    """The landing point the console holds (GET /api/v1/landing), L (m), or None."""
-    with urllib.request.urlopen(f"{api}/landing", timeout=5.0) as r:  # noqa: S310 - 127.0.0.1
+def picked_point(api: str) -> list[float] | None:
+    """The point the last landing pick set (GET /api/v1/landing/pick), L (m), or None while
+    it is armed or when it set none."""
+    with urllib.request.urlopen(f"{api}/landing/pick", timeout=5.0) as r:  # noqa: S310
         body = json.loads(r.read())
-    return (body.get("point") or {}).get("point")
+    return None if body.get("armed") else body.get("point")
 
 
 def _until(fn, timeout_s: float, step_s: float = 0.25):
@@ -68,20 +68,11 @@ def _until(fn, timeout_s: float, step_s: float = 0.25):
     return v
 
 
-def _value(field) -> str | None:
-    try:
-        return field.input_value(timeout=5000)
-    except Exception:  # playwright's Error: not an input (yet), or re-rendered meanwhile
-        return None
-
-
 class SceneClicker:
-    """The 3-D view of one panel page, driven with real mouse clicks and key presses.
+    """The 3-D view of one panel page, with the panel's landing pick, driven with real mouse
+    clicks at the projected pixel of a point.
 
-    Real clicks at the controls' boxes, not Playwright's element clicks (scrolling viser's
-    panel into view hung on a loaded machine). The page should be wide enough (1920 px) that
-    viser's view is over its 576 px "mobile" width: under it the controls are a bottom sheet
-    whose collapsed sections kept the Edit folder shut.
+    Call :meth:`pick_point` logged in as an operator with the landing tab open.
     """
 
     def __init__(self, page, *, timeout_s: float = 120.0) -> None:
@@ -89,19 +80,6 @@ class SceneClicker:
         self.frame = page.frame_locator("[data-testid=scene-frame]")
         self.timeout_ms = timeout_s * 1000.0
         self.canvases = self.frame.locator("canvas")
-
-    def _click(self, locator) -> None:
-        locator.wait_for(state="visible", timeout=self.timeout_ms)
-        b = locator.bounding_box()
-        self.page.mouse.click(b["x"] + b["width"] / 2, b["y"] + b["height"] / 2)
-
-    def _shows(self, text: str, timeout_s: float) -> bool:
-        loc = self.frame.get_by_text(text, exact=False).first
-        try:
-            loc.wait_for(state="attached", timeout=timeout_s * 1000.0)
-        except Exception:  # playwright's TimeoutError: not shown (yet)
-            return False
-        return True
 
     def canvas_box(self) -> dict | None:
         """The box on the page of viser's WebGL canvas, None while there is none.
@@ -134,55 +112,32 @@ class SceneClicker:
         assert box, "viser's view never settled"
         return box
 
-    def arm_landing_pick(self, token: str, *, attempts: int = 4) -> None:
-        """Unlock editing with ``token`` and tick "click sets landing point" (Edit folder),
-        then fold the folder again: open, it covers the middle of the view."""
-        edit = self.frame.get_by_text("Edit", exact=True)
-        field = self.frame.get_by_label("operator token")
-        button = self.frame.get_by_role("button", name="unlock editing")
-        for _ in range(2 * attempts):  # a click on the minimised panel may only raise it
-            if field.is_visible():
-                break
-            if not edit.is_visible():  # the scene starts with viser's panel minimised
-                expand = self.frame.get_by_label(re.compile(r"^Expand")).first
-                if expand.count():
-                    self._click(expand)
-                    _until(edit.is_visible, 60.0, 1.0)
-                continue
-            self._click(edit)
-            try:
-                field.wait_for(state="visible", timeout=60000)
-            except Exception:  # playwright's TimeoutError: the folder did not open (yet)
-                continue
-        for _ in range(attempts):
-            self._click(field)
-            self.page.keyboard.press("Control+A")
-            self.page.keyboard.type(token)
-            # viser sends the text on change; the button press must reach the server after it.
-            _until(lambda: _value(field) == token, 10.0)
-            self._click(button)
-            if self._shows("editing unlocked", 20.0):
-                break
-        else:
-            raise AssertionError("the 3-D view did not unlock editing with the operator token")
-        pick = self.frame.get_by_label("click sets landing point")
-        for _ in range(attempts):
-            if pick.is_checked():
-                break
-            self._click(pick)
-            _until(pick.is_checked, 10.0)
-        assert pick.is_checked(), "could not tick 'click sets landing point'"
-        self._click(edit)
+    def armed(self) -> bool:
+        status = self.page.get_by_test_id("landing-pick-status")
+        return status.get_attribute("data-armed") == "true"
 
-    def click_point(self, point_l: Sequence[float], api: str, *,
-                    attempts: int = 20) -> list[float]:
-        """Click where ``point_l`` (L, m) shows until the console holds a landing point."""
-        for _ in range(attempts):  # the scene may still be filling in on a loaded machine
+    def arm(self) -> None:
+        """Press "pick in 3-D view" until the panel says the pick is armed."""
+        button = self.page.get_by_test_id("landing-pick")
+        for _ in range(4):
+            if self.armed():
+                return
+            button.click(timeout=self.timeout_ms)
+            if _until(self.armed, 30.0):
+                return
+        raise AssertionError("the panel's landing pick did not arm")
+
+    def pick_point(self, point_l: Sequence[float], api: str, *,
+                   attempts: int = 20) -> list[float]:
+        """Arm the pick and click where ``point_l`` (L, m) shows until a point is set."""
+        for _ in range(attempts):
+            # Armed again when it timed out (a slow machine) or the click came too early.
+            self.arm()
             box = self.wait_drawn()
             x, y = project(point_l, box["width"], box["height"])
             assert 0 < x < box["width"] and 0 < y < box["height"], "the point is out of view"
             self.page.mouse.click(box["x"] + x, box["y"] + y)
-            point = _until(lambda: landing_point(api), 5.0)
+            point = _until(lambda: picked_point(api), 5.0)
             if point:
                 return point
         raise AssertionError(f"{attempts} clicks at {point_l} in the 3-D view set no point")

@@ -1,4 +1,5 @@
-"""GET /landing, PUT|DELETE /landing/point (operator), POST /gangway/state (control).
+"""GET /landing, PUT|DELETE /landing/point and POST /landing/pick (operator), POST
+/gangway/state (control).
 
 ``GET /landing`` is the landing assist's newest solution (:mod:`lru_core.assist`): the
 landing point, per joint (telescope m, luff, slew, roll °) the required value, rate, σ,
@@ -10,7 +11,11 @@ object streams on ``/stream?channels=landing`` (``type`` ``lru.landing``) at 10 
 ``PUT /landing/point`` ``{x, y, z, snap}`` sets the landing point in L (m); with ``snap``
 (default) it moves to the nearest landmark within ``assist.snap_radius_m`` and stays on it as
 the map is refined. It is stored in the console state, logged as an event and written to the
-active recording. ``POST /gangway/state`` lets the gangway control report its actual joints
+active recording. ``POST /landing/pick`` ``{armed: true}`` arms the 3-D view: its next click
+on the structure sets the point (the scan point or landmark nearest the click's ray, then
+snapped as above), as the operator who armed it; it disarms after that click or
+:data:`~backend.scene.server.PICK_TIMEOUT_S` (``{armed: false}`` cancels). ``GET
+/landing/pick`` is its status, which the panel shows. ``POST /gangway/state`` lets the gangway control report its actual joints
 and mode (stowed, manoeuvring, landed).
 
 The service is started by this router's lifespan (FastAPI merges it into the app's, after
@@ -73,6 +78,20 @@ class GangwayStateIn(BaseModel):
     mode: Literal["stowed", "manoeuvring", "landed"]
 
 
+class LandingPickIn(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    armed: bool = Field(description="true: the next click in the 3-D view sets the point; "
+                                    "false: cancel.")
+
+
+def _scene(ctx: Any) -> Any:
+    scene = ctx.scene
+    if scene is None or not hasattr(scene, "arm_landing_pick"):
+        raise HTTPException(409, "the 3-D view is not running in this console: type the point")
+    return scene
+
+
 def _service(ctx: Any) -> LandingService:
     service = ctx.extras.get("landing")
     if service is None:
@@ -94,6 +113,30 @@ def put_landing_point(body: LandingPointIn, who: OperatorDep, ctx: ContextDep) -
 @router.delete("/landing/point", status_code=204)
 def delete_landing_point(who: OperatorDep, ctx: ContextDep) -> None:
     _service(ctx).clear_point(who.actor)
+
+
+@router.get("/landing/pick")
+def get_landing_pick(ctx: ContextDep, _who: ViewerDep) -> dict[str, Any]:
+    return _scene(ctx).landing_pick_status()
+
+
+@router.post("/landing/pick", responses={409: {"description": "no 3-D view in this console"}})
+def post_landing_pick(body: LandingPickIn, who: OperatorDep, ctx: ContextDep) -> dict[str, Any]:
+    scene = _scene(ctx)
+    _service(ctx)  # the click must have somewhere to go
+    if body.armed:
+        status = scene.arm_landing_pick(who.actor)
+        ctx.events.record(
+            "landing_pick", f"landing pick armed: the next click in the 3-D view sets the "
+            f"landing point (for {status['timeout_s']:.0f} s)", actor=who.actor,
+            data={"armed": True, "timeout_s": status["timeout_s"]})
+        return status
+    was_armed = scene.landing_pick_status()["armed"]
+    status = scene.disarm_landing_pick("cancelled")
+    if was_armed:
+        ctx.events.record("landing_pick", "landing pick cancelled", actor=who.actor,
+                          data={"armed": False})
+    return status
 
 
 @router.post("/gangway/state")

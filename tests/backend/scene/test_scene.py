@@ -239,3 +239,58 @@ def test_number_inputs_size_the_selected_box_and_the_camera_is_set_on_connect(sc
     scene._on_client_connect(client)
     assert tuple(client.camera.up_direction) == (0.0, 0.0, 1.0)
     assert client.camera.position[0] < 0 < client.camera.look_at[0]
+
+
+def test_an_armed_landing_pick_takes_one_click_as_its_operator(scene):
+    set_points: list = []
+    scene.callbacks.set_landing_point = lambda p, actor: set_points.append((p, actor))
+    client = SimpleNamespace(client_id=9, add_notification=lambda **k: None)
+    scene.apply(make_frame(1.0))
+    target = scene._scanners["horizontal"].shown_points[20].astype(float)
+    origin = np.array([-5.0, 0.0, 8.0])
+    on_target = SimpleNamespace(client=client, ray_origin=origin, ray_direction=target - origin)
+    into_sky = SimpleNamespace(client=client, ray_origin=origin, ray_direction=(0.0, 0.0, 1.0))
+
+    def registered():
+        return [e.callback for e in scene.server.scene._scene_pointer_cb]
+
+    # Not armed: viser sends no clicks, and one that comes anyway sets nothing.
+    assert registered() == [] and not scene.landing_pick_status()["armed"]
+    scene._on_pick_click(on_target)
+    assert set_points == []
+    status = scene.arm_landing_pick("alice")
+    assert status["armed"] and status["actor"] == "alice" and 59.0 < status["remaining_s"] <= 60.0
+    assert registered() == [scene._on_pick_click]
+    scene._on_pick_click(into_sky)  # a miss keeps it armed and says so
+    assert set_points == [] and scene.landing_pick_status()["armed"]
+    assert "no scan point near the click" in scene.landing_pick_status()["message"]
+    scene._on_pick_click(on_target)
+    ((point, actor),) = set_points
+    assert actor == "alice"
+    np.testing.assert_allclose(point, target, atol=1e-5)
+    status = scene.landing_pick_status()
+    assert not status["armed"] and registered() == []
+    np.testing.assert_allclose(status["point"], target, atol=1e-5)
+    assert status["message"].startswith("landing point set at x")
+    assert scene._landing.visible
+    scene._on_pick_click(on_target)  # one click, one point
+    assert len(set_points) == 1
+
+
+def test_a_landing_pick_times_out_or_is_cancelled_without_a_point(scene):
+    scene.apply(make_frame(1.0))
+    scene.arm_landing_pick("alice", timeout_s=0.2)
+    # The scene thread disarms it once the time is up.
+    deadline = time.monotonic() + 5.0
+    while scene.landing_pick_status()["armed"] and time.monotonic() < deadline:
+        time.sleep(0.05)
+    status = scene.landing_pick_status()
+    assert not status["armed"] and status["point"] is None
+    assert status["message"].startswith("timed out")
+    assert scene.server.scene._scene_pointer_cb == []
+    scene.arm_landing_pick("alice")
+    scene.arm_landing_pick("alice")  # arming again restarts the time, registered once
+    assert len(scene.server.scene._scene_pointer_cb) == 1
+    status = scene.disarm_landing_pick()
+    assert not status["armed"] and status["message"] == "cancelled"
+    assert scene.server.scene._scene_pointer_cb == []
