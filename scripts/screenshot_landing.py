@@ -6,8 +6,8 @@ Usage: ``python scripts/screenshot_landing.py [--scenario assist_drift_short]
 The operator's path, as ``tests/browser/test_landing_assist.py`` drives it (the same
 helper, ``tests/helpers/scene_click.py``): the scenario is simulated into a recording and
 replayed by ``lru console --replay`` on 127.0.0.1 (its own state folder), paused while the
-page and viser's 3-D view load; in the 3-D view's *Edit* folder the operator token unlocks
-editing, *click sets landing point* is ticked and the left boat-landing tube is clicked.
+page and viser's 3-D view load; the operator logs in, presses *pick in 3-D view* on the
+landing tab and clicks the left boat-landing tube in the 3-D view.
 Then the replay is sought to its start and played, the output gate is enabled (control
 token) once the pose is OK, and the page (landing tab open, 3-D view included) is
 photographed when the verdict first reads ``--verdict`` with the telescope's state.
@@ -106,9 +106,11 @@ def main() -> int:
                 scene.wait_drawn()
                 page.get_by_test_id("login-token").fill(token)
                 page.get_by_test_id("login-submit").click()
+                page.wait_for_function(
+                    "() => document.querySelector('[data-testid=login-state]')"
+                    ".dataset.role === 'operator'")
                 page.get_by_test_id("tab-landing").click()
-                scene.arm_landing_pick(token)
-                point = scene.click_point(TUBE_FRONT_L, api)
+                point = scene.pick_point(TUBE_FRONT_L, api)
                 print(f"clicked the tube: landing point {point}")
                 _call(f"{api}/replay", token, {"action": "seek", "t": 0.0}, "POST")
                 _call(f"{api}/replay", token, {"action": "play"}, "POST")

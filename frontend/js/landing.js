@@ -193,10 +193,15 @@ export class LandingPanel {
         node.innerHTML = `<div class="joint-head"><span class="name">${name}</span><span class="joint-value">—</span></div>`;
       }
     }
-    const key = body.verdict + JSON.stringify(states);
+    // An instant event (status not OK, gate off, no output) is part of the change: a red
+    // with one named is allowed without amber first, a red from a drift never is.
+    // The key leaves the numbers out: "no pose output for 1.5 s", "… 2.0 s" is one change.
+    const instant = body.instant_events || [];
+    const key = body.verdict + JSON.stringify(states) +
+      JSON.stringify(instant.map((e) => e.replace(/[0-9.]+/g, "#")));
     const last = this.history[this.history.length - 1];
     if (!last || last.key !== key) {
-      this.history.push({ key, t: body.t, verdict: body.verdict, states });
+      this.history.push({ key, t: body.t, verdict: body.verdict, states, instant });
       if (this.history.length > 500) this.history.shift();
     }
     const pt = body.point;

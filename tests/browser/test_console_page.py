@@ -275,6 +275,8 @@ def test_writes_without_login_are_refused_and_say_why(page_of, console):
     assert "log in" in start.get_attribute("title")
     apply = page.get_by_test_id("box-apply")
     assert apply.is_disabled() and "log in" in apply.get_attribute("title")
+    pick = page.get_by_test_id("landing-pick")
+    assert pick.is_disabled() and "log in" in pick.get_attribute("title")
     # the backend refuses a write without login, whatever the page does
     boxes = api(page, "GET", "/boxes")["body"]["scanners"]
     scanner = sorted(boxes)[0]
@@ -291,6 +293,8 @@ def test_writes_without_login_are_refused_and_say_why(page_of, console):
     # the operator still may not switch the output gate, and the button says so
     gate = page.get_by_test_id("gate-toggle")
     assert gate.is_disabled() and "needs control" in gate.get_attribute("title")
+    # the landing pick needs a 3-D view to click in: this page has none (?scene=0)
+    assert pick.is_disabled() and "3-D view is off" in pick.get_attribute("title")
     # the login survives a reload (HttpOnly cookie)
     page.reload()
     page.wait_for_function(

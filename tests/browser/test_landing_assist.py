@@ -145,25 +145,36 @@ def test_click_landing_point_then_drift_goes_possible_marginal_not_possible(
         def history():
             return page.evaluate("() => window.__lru.landing.history")
 
-        def went_not_possible():
-            verdicts = [h["verdict"] for h in history()]
-            return ("LANDING POSSIBLE" in verdicts and "NOT POSSIBLE"
-                    in verdicts[verdicts.index("LANDING POSSIBLE"):])
+        def from_possible():
+            hist = history()
+            verdicts = [h["verdict"] for h in hist]
+            return hist[verdicts.index("LANDING POSSIBLE"):] if "LANDING POSSIBLE" in verdicts \
+                else []
+
+        def drift_red(h):  # red from the motion: every joint is red under an instant event
+            return h["states"].get("telescope") == "red" and not h["instant"]
+
+        def telescope_red():
+            return any(drift_red(h) for h in from_possible())
 
         # A deadline, not a timing: the telescope passes its limit about 63 s after the seek.
-        wait_until(went_not_possible, 600.0, 0.5)
+        wait_until(telescope_red, 600.0, 0.5)
         hist = history()
-        step(f"verdicts {[h['verdict'] for h in hist]}")
-        verdicts = [h["verdict"] for h in hist]
-        assert "LANDING POSSIBLE" in verdicts, verdicts
-        first_possible = verdicts.index("LANDING POSSIBLE")
-        later = verdicts[first_possible:]
-        assert "MARGINAL" in later and "NOT POSSIBLE" in later, later
-        assert later.index("MARGINAL") < later.index("NOT POSSIBLE"), later
-        # The telescope bar was amber before it was red, and it is red at the end.
-        tele = [h["states"].get("telescope") for h in hist[first_possible:]]
-        assert "amber" in tele and "red" in tele, tele
-        assert tele.index("amber") < tele.index("red"), tele
+        step("history " + "; ".join(f"{h['verdict']} {h['states'].get('telescope')}"
+                                    f"{' ' + ','.join(h['instant']) if h['instant'] else ''}"
+                                    for h in hist))
+        later = from_possible()
+        assert later, [h["verdict"] for h in hist]
+        red = next(i for i, h in enumerate(later) if drift_red(h))
+        before_red = later[:red]
+        # LANDING POSSIBLE → MARGINAL → NOT POSSIBLE, the telescope amber before it is red. A
+        # NOT POSSIBLE on the way is one that names its instant event (on a loaded machine,
+        # "no pose output for … s"), never one from the drift.
+        assert later[red]["verdict"] == "NOT POSSIBLE", later[red]
+        assert "MARGINAL" in [h["verdict"] for h in before_red], before_red
+        assert "amber" in [h["states"].get("telescope") for h in before_red], before_red
+        for h in before_red:
+            assert h["verdict"] != "NOT POSSIBLE" or h["instant"], h
         assert page.get_by_test_id("joint-telescope").get_attribute("data-state") == "red"
         body = _json(f"{api}/landing")
         assert body["verdict"] == "NOT POSSIBLE"
