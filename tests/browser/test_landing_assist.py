@@ -67,19 +67,22 @@ def _ok(api):
     return _json(f"{api}/status").get("status") == "OK"
 
 
+def _gate_attempt(api, control_token):
+    """The output gate is on, or switched on now (control role) if the pose is OK."""
+    st = _json(f"{api}/status")
+    if st.get("output_enabled"):
+        return True
+    if st.get("status") == "OK":
+        try:
+            _json(f"{api}/output", control_token, {"enabled": True}, "POST")
+        except urllib.error.HTTPError:  # refused while the reference settles: again
+            pass
+    return False
+
+
 def _gate_on(api, control_token):
-    """The output gate on (control role), once the pose is OK: else "output gate off" holds."""
-    def attempt():
-        st = _json(f"{api}/status")
-        if st.get("output_enabled"):
-            return True
-        if st.get("status") == "OK":
-            try:
-                _json(f"{api}/output", control_token, {"enabled": True}, "POST")
-            except urllib.error.HTTPError:  # refused while the reference settles: again
-                pass
-        return False
-    return wait_until(attempt, 120.0, 0.5)
+    """The output gate on, once the pose is OK: else "output gate off" holds."""
+    return wait_until(lambda: _gate_attempt(api, control_token), 120.0, 0.5)
 
 
 @pytest.mark.timeout(1200)  # a deadline for a loaded machine; about a minute when quiet
@@ -157,14 +160,20 @@ def test_click_landing_point_then_drift_goes_possible_marginal_not_possible(
         def telescope_red():
             return any(drift_red(h) for h in from_possible())
 
+        def watch():
+            # The gangway control's part: on a loaded machine the pose may turn DEGRADED for a
+            # moment, which drops the gate; it is switched on again once the pose is OK.
+            _gate_attempt(api, console.control_token)
+            return telescope_red()
+
         # A deadline, not a timing: the telescope passes its limit about 63 s after the seek.
-        wait_until(telescope_red, 600.0, 0.5)
+        reached = wait_until(watch, 600.0, 0.5)
         hist = history()
-        step("history " + "; ".join(f"{h['verdict']} {h['states'].get('telescope')}"
-                                    f"{' ' + ','.join(h['instant']) if h['instant'] else ''}"
-                                    for h in hist))
+        shown = "; ".join(f"{h['verdict']} {h['states'].get('telescope')}"
+                          f"{' ' + ','.join(h['instant']) if h['instant'] else ''}" for h in hist)
+        step("history " + shown)
+        assert reached, f"the telescope never turned red from the drift: {shown}"
         later = from_possible()
-        assert later, [h["verdict"] for h in hist]
         red = next(i for i, h in enumerate(later) if drift_red(h))
         before_red = later[:red]
         # LANDING POSSIBLE → MARGINAL → NOT POSSIBLE, the telescope amber before it is red. A

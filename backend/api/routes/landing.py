@@ -15,8 +15,8 @@ active recording. ``POST /landing/pick`` ``{armed: true}`` arms the 3-D view: it
 on the structure sets the point (the scan point or landmark nearest the click's ray, then
 snapped as above), as the operator who armed it; it disarms after that click or
 :data:`~backend.scene.server.PICK_TIMEOUT_S` (``{armed: false}`` cancels). ``GET
-/landing/pick`` is its status, which the panel shows. ``POST /gangway/state`` lets the gangway control report its actual joints
-and mode (stowed, manoeuvring, landed).
+/landing/pick`` is its status, which the panel shows. ``POST /gangway/state`` lets the
+gangway control report its actual joints and mode (stowed, manoeuvring, landed).
 
 The service is started by this router's lifespan (FastAPI merges it into the app's, after
 the session exists).
