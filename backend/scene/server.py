@@ -85,6 +85,8 @@ class _LandingPick:
     actor: str
     deadline: float
     timeout_s: float
+    misses: int = 0
+    """Clicks that hit no scan point (each keeps the pick armed)."""
 
 
 @dataclass
@@ -521,8 +523,9 @@ class ConsoleScene:
         with self._pick_lock:
             pick = self._pick
             if pick is not None and time.monotonic() > pick.deadline:
-                self._end_pick(f"timed out: no click on the structure in {pick.timeout_s:.0f} s",
-                               None)
+                missed = f" ({pick.misses} click(s) hit no scan point)" if pick.misses else ""
+                self._end_pick(f"timed out: no click on the structure in {pick.timeout_s:.0f} s"
+                               + missed, None)
 
     def _on_pick_click(self, event: Any) -> None:
         """viser's click (its thread pool): the armed pick takes the point nearest the ray."""
@@ -533,6 +536,7 @@ class ConsoleScene:
                 return
             p = self.pick(event.ray_origin, event.ray_direction)
             if p is None:  # a miss keeps the pick armed: the operator clicks again
+                pick.misses += 1
                 self._pick_outcome = {"message": "no scan point near the click: click on "
                                                  "the structure", "point": None}
                 self._say(event.client, self._pick_outcome["message"])

@@ -51,11 +51,16 @@ def _unit(a):
     return [v / n for v in a]
 
 
-def picked_point(api: str) -> list[float] | None:
-    """The point the last landing pick set (GET /api/v1/landing/pick), L (m), or None while
-    it is armed or when it set none."""
+def pick_status(api: str) -> dict:
+    """The landing pick's status (GET /api/v1/landing/pick)."""
     with urllib.request.urlopen(f"{api}/landing/pick", timeout=5.0) as r:  # noqa: S310
-        body = json.loads(r.read())
+        return json.loads(r.read())
+
+
+def picked_point(api: str) -> list[float] | None:
+    """The point the last landing pick set, L (m), or None while it is armed or when it set
+    none."""
+    body = pick_status(api)
     return None if body.get("armed") else body.get("point")
 
 
@@ -130,7 +135,12 @@ class SceneClicker:
     def pick_point(self, point_l: Sequence[float], api: str, *,
                    attempts: int = 20) -> list[float]:
         """Arm the pick and click where ``point_l`` (L, m) shows until a point is set."""
+        seen = []
         for _ in range(attempts):
+            # A click the loaded view sent late may have set it meanwhile: not armed again.
+            point = picked_point(api)
+            if point:
+                return point
             # Armed again when it timed out (a slow machine) or the click came too early.
             self.arm()
             box = self.wait_drawn()
@@ -140,4 +150,6 @@ class SceneClicker:
             point = _until(lambda: picked_point(api), 5.0)
             if point:
                 return point
-        raise AssertionError(f"{attempts} clicks at {point_l} in the 3-D view set no point")
+            seen.append(pick_status(api).get("message"))
+        raise AssertionError(f"{attempts} clicks at {point_l} in the 3-D view set no point; "
+                             f"the pick said {seen}")

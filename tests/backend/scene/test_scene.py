@@ -286,7 +286,15 @@ def test_a_landing_pick_times_out_or_is_cancelled_without_a_point(scene):
         time.sleep(0.05)
     status = scene.landing_pick_status()
     assert not status["armed"] and status["point"] is None
-    assert status["message"].startswith("timed out")
+    assert status["message"].startswith("timed out") and "hit no scan point" not in status["message"]
+    assert scene.server.scene._scene_pointer_cb == []
+    # A click beside the structure keeps it armed; the timeout then says so.
+    scene.arm_landing_pick("alice", timeout_s=0.2)
+    scene._on_pick_click(SimpleNamespace(client=None, ray_origin=(-5.0, 0.0, 8.0),
+                                         ray_direction=(0.0, 0.0, 1.0)))
+    while scene.landing_pick_status()["armed"] and time.monotonic() < deadline + 5.0:
+        time.sleep(0.05)
+    assert scene.landing_pick_status()["message"].endswith("(1 click(s) hit no scan point)")
     assert scene.server.scene._scene_pointer_cb == []
     scene.arm_landing_pick("alice")
     scene.arm_landing_pick("alice")  # arming again restarts the time, registered once
