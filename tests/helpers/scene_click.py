@@ -89,13 +89,15 @@ class SceneClicker:
     def canvas_box(self) -> dict | None:
         """The box on the page of viser's WebGL canvas, None while there is none.
 
-        viser's client has more than one canvas, the first of them 0 × 0 pixels: the view is
-        the largest one. (A click placed with the first canvas's box misses the view.)"""
+        viser's client has more than one canvas, the first of them 0 × 0: the view is the
+        largest one on screen. (By its box, not its pixel buffer: viser lowers the buffer's
+        resolution when it draws slowly, and a click placed on another canvas misses.)"""
         try:
             index = self.frame.locator("body").evaluate(
                 "() => { let best = -1, area = 0;"
                 " document.querySelectorAll('canvas').forEach((c, i) => {"
-                " const a = c.width * c.height; if (a > area) { area = a; best = i; } });"
+                " const r = c.getBoundingClientRect(), a = r.width * r.height;"
+                " if (a > area) { area = a; best = i; } });"
                 " return best; }", timeout=self.timeout_ms)
             if index < 0:
                 return None
@@ -103,6 +105,21 @@ class SceneClicker:
         except Exception:  # playwright's TimeoutError: the view is being re-made just now
             return None
         return b if b is not None and b["width"] > 50 and b["height"] > 50 else None
+
+    def under(self, x: float, y: float, box: dict) -> str:
+        """What the view has at (x, y) of ``box`` (for a failure message): a tag name."""
+        try:
+            return self.frame.locator("body").evaluate(
+                "([x, y]) => { const e = document.elementFromPoint(x, y);"
+                " return e ? e.tagName + (e.className ? '.' + e.className : '') : 'nothing'; }",
+                [box["x"] + x - self._frame_origin()[0], box["y"] + y - self._frame_origin()[1]],
+                timeout=30000)
+        except Exception as err:  # playwright's errors: say so rather than fail here
+            return f"? ({type(err).__name__})"
+
+    def _frame_origin(self) -> tuple[float, float]:
+        b = self.page.get_by_test_id("scene-frame").bounding_box()
+        return (b["x"], b["y"]) if b else (0.0, 0.0)
 
     def wait_drawn(self) -> dict:
         """Until viser's view is laid out, and the same a moment later; its box."""
@@ -150,6 +167,7 @@ class SceneClicker:
             point = _until(lambda: picked_point(api), 5.0)
             if point:
                 return point
-            seen.append(pick_status(api).get("message"))
+            seen.append(f"{pick_status(api).get('message')} [under the click: "
+                        f"{self.under(x, y, box)}]")
         raise AssertionError(f"{attempts} clicks at {point_l} in the 3-D view set no point; "
                              f"the pick said {seen}")
