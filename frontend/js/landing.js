@@ -180,9 +180,10 @@ export class LandingPanel {
     v.dataset.state = body.state;
     el("landing-reasons").innerHTML = (body.reasons || []).slice(0, 6)
       .map((r) => `<li>${r.replace(/</g, "&lt;")}</li>`).join("");
-    const states = {};
+    const states = {}, raw = {};
     for (const j of body.joints || []) {
       states[j.name] = j.state;
+      raw[j.name] = j.raw_state;
       const node = el(`joint-${j.name}`);
       if (node) drawJoint(node, j);
     }
@@ -197,11 +198,11 @@ export class LandingPanel {
     // with one named is allowed without amber first, a red from a drift never is.
     // The key leaves the numbers out: "no pose output for 1.5 s", "… 2.0 s" is one change.
     const instant = body.instant_events || [];
-    const key = body.verdict + JSON.stringify(states) +
+    const key = body.verdict + JSON.stringify(states) + JSON.stringify(raw) +
       JSON.stringify(instant.map((e) => e.replace(/[0-9.]+/g, "#")));
     const last = this.history[this.history.length - 1];
     if (!last || last.key !== key) {
-      this.history.push({ key, t: body.t, verdict: body.verdict, states, instant });
+      this.history.push({ key, t: body.t, verdict: body.verdict, states, raw, instant });
       if (this.history.length > 500) this.history.shift();
     }
     const pt = body.point;

@@ -154,8 +154,10 @@ def test_click_landing_point_then_drift_goes_possible_marginal_not_possible(
             return hist[verdicts.index("LANDING POSSIBLE"):] if "LANDING POSSIBLE" in verdicts \
                 else []
 
-        def drift_red(h):  # red from the motion: every joint is red under an instant event
-            return h["states"].get("telescope") == "red" and not h["instant"]
+        def drift_red(h):
+            # Red by the rules now (beyond the limit), with no instant event: under one every
+            # joint is red, and it is held red for clear_hold_s after it.
+            return h["raw"].get("telescope") == "red" and not h["instant"]
 
         def telescope_red():
             return any(drift_red(h) for h in from_possible())
@@ -170,20 +172,23 @@ def test_click_landing_point_then_drift_goes_possible_marginal_not_possible(
         reached = wait_until(watch, 600.0, 0.5)
         hist = history()
         shown = "; ".join(f"{h['verdict']} {h['states'].get('telescope')}"
+                          f"/{h['raw'].get('telescope')}"
                           f"{' ' + ','.join(h['instant']) if h['instant'] else ''}" for h in hist)
         step("history " + shown)
         assert reached, f"the telescope never turned red from the drift: {shown}"
         later = from_possible()
         red = next(i for i, h in enumerate(later) if drift_red(h))
         before_red = later[:red]
-        # LANDING POSSIBLE → MARGINAL → NOT POSSIBLE, the telescope amber before it is red. A
-        # NOT POSSIBLE on the way is one that names its instant event (on a loaded machine,
-        # "no pose output for … s"), never one from the drift.
+        # LANDING POSSIBLE → MARGINAL → NOT POSSIBLE, the telescope shown amber before it is
+        # red. A red on the way is one that names its instant event (on a loaded machine the
+        # pose turns DEGRADED for a moment, or "no pose output for … s"), or its hold, never
+        # one from the motion.
         assert later[red]["verdict"] == "NOT POSSIBLE", later[red]
-        assert "MARGINAL" in [h["verdict"] for h in before_red], before_red
-        assert "amber" in [h["states"].get("telescope") for h in before_red], before_red
+        assert later[red]["states"]["telescope"] == "red", later[red]
+        assert "MARGINAL" in [h["verdict"] for h in before_red], shown
+        assert "amber" in [h["states"].get("telescope") for h in before_red], shown
         for h in before_red:
-            assert h["verdict"] != "NOT POSSIBLE" or h["instant"], h
+            assert h["instant"] or "red" not in h["raw"].values(), h
         assert page.get_by_test_id("joint-telescope").get_attribute("data-state") == "red"
         body = _json(f"{api}/landing")
         assert body["verdict"] == "NOT POSSIBLE"
