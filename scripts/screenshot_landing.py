@@ -10,7 +10,8 @@ page and viser's 3-D view load; the operator logs in, presses *pick in 3-D view*
 landing tab and clicks the left boat-landing tube in the 3-D view.
 Then the replay is sought to its start and played, the output gate is enabled (control
 token) once the pose is OK, and the page (landing tab open, 3-D view included) is
-photographed when the verdict first reads ``--verdict`` with the telescope's state.
+photographed when the verdict first reads ``--verdict`` after a LANDING POSSIBLE, with the
+telescope's state.
 """
 
 from __future__ import annotations
@@ -118,8 +119,12 @@ def main() -> int:
                 _until(lambda: _gate_on(api, control), "an OK pose after the seek")
 
                 def shown():
+                    _gate_on(api, control)  # on again after a DEGRADED moment under load
                     v = page.get_by_test_id("landing-verdict").get_attribute("data-verdict")
-                    return v == args.verdict and v
+                    # After the first LANDING POSSIBLE: not the warm-up MARGINAL of the start.
+                    after = page.evaluate("() => window.__lru.landing.history.some("
+                                          "h => h.verdict === 'LANDING POSSIBLE')")
+                    return v == args.verdict and after and v
 
                 _until(shown, f"the verdict {args.verdict}", step_s=0.2)
                 time.sleep(1.0)  # the 3-D view's gangway in the same colour
