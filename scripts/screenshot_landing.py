@@ -120,11 +120,13 @@ def main() -> int:
 
                 def shown():
                     _gate_on(api, control)  # on again after a DEGRADED moment under load
-                    v = page.get_by_test_id("landing-verdict").get_attribute("data-verdict")
-                    # After the first LANDING POSSIBLE: not the warm-up MARGINAL of the start.
-                    after = page.evaluate("() => window.__lru.landing.history.some("
-                                          "h => h.verdict === 'LANDING POSSIBLE')")
-                    return v == args.verdict and after and v
+                    # Now, and after the first LANDING POSSIBLE (not the warm-up MARGINAL of
+                    # the start); one call: on a loaded machine each takes a while.
+                    v = page.evaluate(
+                        "() => window.__lru.landing.history.some("
+                        "h => h.verdict === 'LANDING POSSIBLE') && document.querySelector("
+                        "'[data-testid=landing-verdict]').dataset.verdict")
+                    return v == args.verdict and v
 
                 _until(shown, f"the verdict {args.verdict}", step_s=0.2)
                 time.sleep(1.0)  # the 3-D view's gangway in the same colour
