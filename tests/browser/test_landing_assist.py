@@ -1,5 +1,6 @@
-"""Landing assist in the browser: the operator sets the landing point by clicking the boat
-landing tube in the 3-D view; as the vessel drifts away the verdict goes LANDING POSSIBLE →
+"""Landing assist in the browser: the operator presses "pick in 3-D view" on the panel's
+landing tab and sets the landing point by clicking the boat landing tube in the 3-D view; as
+the vessel drifts away the verdict goes LANDING POSSIBLE →
 MARGINAL → NOT POSSIBLE and the telescope bar shows amber before red.
 
 The drift is ``assist_drift_short`` (drift from 30 s, telescope red about 63 s in), simulated
@@ -66,24 +67,24 @@ def _ok(api):
     return _json(f"{api}/status").get("status") == "OK"
 
 
+def _gate_attempt(api, control_token):
+    """The output gate is on, or switched on now (control role) if the pose is OK."""
+    st = _json(f"{api}/status")
+    if st.get("output_enabled"):
+        return True
+    if st.get("status") == "OK":
+        try:
+            _json(f"{api}/output", control_token, {"enabled": True}, "POST")
+        except urllib.error.HTTPError:  # refused while the reference settles: again
+            pass
+    return False
+
+
 def _gate_on(api, control_token):
-    """The output gate on (control role), once the pose is OK: else "output gate off" holds."""
-    def attempt():
-        st = _json(f"{api}/status")
-        if st.get("output_enabled"):
-            return True
-        if st.get("status") == "OK":
-            try:
-                _json(f"{api}/output", control_token, {"enabled": True}, "POST")
-            except urllib.error.HTTPError:  # refused while the reference settles: again
-                pass
-        return False
-    return wait_until(attempt, 120.0, 0.5)
+    """The output gate on, once the pose is OK: else "output gate off" holds."""
+    return wait_until(lambda: _gate_attempt(api, control_token), 120.0, 0.5)
 
 
-@pytest.mark.skip(reason="issue 10: not yet passed here: it reaches viser's drawn view, but "
-                  "the Edit folder never opened to the clicks (mobile bottom sheet at 1280 px, "
-                  "minimised panel at 1920 px); see tests/helpers/scene_click.py")
 @pytest.mark.timeout(1200)  # a deadline for a loaded machine; about a minute when quiet
 def test_click_landing_point_then_drift_goes_possible_marginal_not_possible(
     drift_console, browser
@@ -99,8 +100,7 @@ def test_click_landing_point_then_drift_goes_possible_marginal_not_possible(
     _json(f"{api}/replay", console.token, {"action": "pause"}, "POST")
     step("pose OK, gate on, replay paused")
 
-    # A bridge screen: in a narrower page viser's view is under its 576 px "mobile" width,
-    # where the controls are a bottom sheet whose folders did not open to clicks.
+    # A bridge screen, as the README's screenshot.
     ctx, page, probe = open_page(browser, console.url + "/", viewport=(1920, 1080))
     try:
         # The panel's scripts are running (else the login form would submit natively).
@@ -116,15 +116,27 @@ def test_click_landing_point_then_drift_goes_possible_marginal_not_possible(
             "() => document.querySelector('[data-testid=login-state]').dataset.role === "
             "'operator'")
         page.get_by_test_id("tab-landing").click()
-        scene.arm_landing_pick(console.token)
-        step("logged in; 3-D view unlocked, 'click sets landing point' ticked")
-        point = scene.click_point(TUBE_FRONT_L, api)
+        scene.arm()
+        assert "click the structure in the 3-D view" in page.get_by_test_id(
+            "landing-pick-status").text_content()
+        step("logged in; landing pick armed on the panel")
+        point = scene.pick_point(TUBE_FRONT_L, api)
         step(f"clicked: landing point {point}")
         # It is on the tube (snapped to its surface): about 7.8 m ahead, 1.25 m to port.
         assert abs(point[0] - 7.82) < 0.8 and abs(point[1] - 1.25) < 0.8, point
         page.wait_for_function(
             "() => document.querySelector('[data-testid=landing-point]').textContent"
             ".includes('landing point x')")
+        # The panel says the pick is over and where the point went; the click set it as the
+        # operator who armed it, and both are in the event log.
+        page.wait_for_function(
+            "() => { const s = document.querySelector('[data-testid=landing-pick-status]');"
+            " return s.dataset.armed === 'false' && s.textContent.includes('landing point set'); }")
+        events = _json(f"{api}/events")["events"]
+        assert any(e["kind"] == "landing_pick" and e["actor"] == "bridge-operator"
+                   for e in events), events[-5:]
+        assert any(e["kind"] == "landing_point" and e["actor"] == "bridge-operator"
+                   for e in events), events[-5:]
 
         # The drift, from the start: the reference resets, the gate goes on again once OK.
         _json(f"{api}/replay", console.token, {"action": "seek", "t": 0.0}, "POST")
@@ -136,25 +148,47 @@ def test_click_landing_point_then_drift_goes_possible_marginal_not_possible(
         def history():
             return page.evaluate("() => window.__lru.landing.history")
 
-        def went_not_possible():
-            verdicts = [h["verdict"] for h in history()]
-            return ("LANDING POSSIBLE" in verdicts and "NOT POSSIBLE"
-                    in verdicts[verdicts.index("LANDING POSSIBLE"):])
+        def from_possible():
+            hist = history()
+            verdicts = [h["verdict"] for h in hist]
+            return hist[verdicts.index("LANDING POSSIBLE"):] if "LANDING POSSIBLE" in verdicts \
+                else []
+
+        def drift_red(h):
+            # Red by the rules now (beyond the limit), with no instant event: under one every
+            # joint is red, and it is held red for clear_hold_s after it.
+            return h["raw"].get("telescope") == "red" and not h["instant"]
+
+        def telescope_red():
+            return any(drift_red(h) for h in from_possible())
+
+        def watch():
+            # The gangway control's part: on a loaded machine the pose may turn DEGRADED for a
+            # moment, which drops the gate; it is switched on again once the pose is OK.
+            _gate_attempt(api, console.control_token)
+            return telescope_red()
 
         # A deadline, not a timing: the telescope passes its limit about 63 s after the seek.
-        wait_until(went_not_possible, 600.0, 0.5)
+        reached = wait_until(watch, 600.0, 0.5)
         hist = history()
-        step(f"verdicts {[h['verdict'] for h in hist]}")
-        verdicts = [h["verdict"] for h in hist]
-        assert "LANDING POSSIBLE" in verdicts, verdicts
-        first_possible = verdicts.index("LANDING POSSIBLE")
-        later = verdicts[first_possible:]
-        assert "MARGINAL" in later and "NOT POSSIBLE" in later, later
-        assert later.index("MARGINAL") < later.index("NOT POSSIBLE"), later
-        # The telescope bar was amber before it was red, and it is red at the end.
-        tele = [h["states"].get("telescope") for h in hist[first_possible:]]
-        assert "amber" in tele and "red" in tele, tele
-        assert tele.index("amber") < tele.index("red"), tele
+        shown = "; ".join(f"{h['verdict']} {h['states'].get('telescope')}"
+                          f"/{h['raw'].get('telescope')}"
+                          f"{' ' + ','.join(h['instant']) if h['instant'] else ''}" for h in hist)
+        step("history " + shown)
+        assert reached, f"the telescope never turned red from the drift: {shown}"
+        later = from_possible()
+        red = next(i for i, h in enumerate(later) if drift_red(h))
+        before_red = later[:red]
+        # LANDING POSSIBLE → MARGINAL → NOT POSSIBLE, the telescope shown amber before it is
+        # red. A red on the way is one that names its instant event (on a loaded machine the
+        # pose turns DEGRADED for a moment, or "no pose output for … s"), or its hold, never
+        # one from the motion.
+        assert later[red]["verdict"] == "NOT POSSIBLE", later[red]
+        assert later[red]["states"]["telescope"] == "red", later[red]
+        assert "MARGINAL" in [h["verdict"] for h in before_red], shown
+        assert "amber" in [h["states"].get("telescope") for h in before_red], shown
+        for h in before_red:
+            assert h["instant"] or "red" not in h["raw"].values(), h
         assert page.get_by_test_id("joint-telescope").get_attribute("data-state") == "red"
         body = _json(f"{api}/landing")
         assert body["verdict"] == "NOT POSSIBLE"

@@ -1,21 +1,20 @@
 """Setting the landing point by clicking the console's 3-D view, as an operator does.
 
-The 3-D view is viser's client in the panel's ``scene-frame`` iframe. The operator opens its
-"Edit" folder, types an operator token, presses "unlock editing", ticks "click sets landing
-point", and clicks the structure; the backend picks the scan point or landmark nearest the
+The 3-D view is viser's client in the panel's ``scene-frame`` iframe. The logged-in operator
+presses "pick in 3-D view" on the panel's landing tab (``POST /api/v1/landing/pick``), then
+clicks the structure in the view; the backend picks the scan point or landmark nearest the
 click's ray (backend/scene/server.py). Used by tests/browser/test_landing_assist.py and by
 scripts/screenshot_landing.py, so the README's screenshot comes from the tested path.
 
 Waits are deadlines, never timings: on a loaded 2-core machine SwiftShader draws viser's view
-every few seconds. Every step looks for its effect (the message viser shows, the checkbox's
-state, the point the API reports) and repeats itself when it did not take.
+every few seconds. Every step looks for its effect (the pick armed on the panel, the point
+the API reports) and repeats itself when it did not take.
 """
 
 from __future__ import annotations
 
 import json
 import math
-import re
 import time
 import urllib.request
 from collections.abc import Sequence
@@ -52,11 +51,17 @@ def _unit(a):
     return [v / n for v in a]
 
 
-def landing_point(api: str) -> list[float] | None:
-    """The landing point the console holds (GET /api/v1/landing), L (m), or None."""
-    with urllib.request.urlopen(f"{api}/landing", timeout=5.0) as r:  # noqa: S310 - 127.0.0.1
-        body = json.loads(r.read())
-    return (body.get("point") or {}).get("point")
+def pick_status(api: str) -> dict:
+    """The landing pick's status (GET /api/v1/landing/pick)."""
+    with urllib.request.urlopen(f"{api}/landing/pick", timeout=5.0) as r:  # noqa: S310
+        return json.loads(r.read())
+
+
+def picked_point(api: str) -> list[float] | None:
+    """The point the last landing pick set, L (m), or None while it is armed or when it set
+    none."""
+    body = pick_status(api)
+    return None if body.get("armed") else body.get("point")
 
 
 def _until(fn, timeout_s: float, step_s: float = 0.25):
@@ -68,20 +73,11 @@ def _until(fn, timeout_s: float, step_s: float = 0.25):
     return v
 
 
-def _value(field) -> str | None:
-    try:
-        return field.input_value(timeout=5000)
-    except Exception:  # playwright's Error: not an input (yet), or re-rendered meanwhile
-        return None
-
-
 class SceneClicker:
-    """The 3-D view of one panel page, driven with real mouse clicks and key presses.
+    """The 3-D view of one panel page, with the panel's landing pick, driven with real mouse
+    clicks at the projected pixel of a point.
 
-    Real clicks at the controls' boxes, not Playwright's element clicks (scrolling viser's
-    panel into view hung on a loaded machine). The page should be wide enough (1920 px) that
-    viser's view is over its 576 px "mobile" width: under it the controls are a bottom sheet
-    whose collapsed sections kept the Edit folder shut.
+    Call :meth:`pick_point` logged in as an operator with the landing tab open.
     """
 
     def __init__(self, page, *, timeout_s: float = 120.0) -> None:
@@ -90,29 +86,18 @@ class SceneClicker:
         self.timeout_ms = timeout_s * 1000.0
         self.canvases = self.frame.locator("canvas")
 
-    def _click(self, locator) -> None:
-        locator.wait_for(state="visible", timeout=self.timeout_ms)
-        b = locator.bounding_box()
-        self.page.mouse.click(b["x"] + b["width"] / 2, b["y"] + b["height"] / 2)
-
-    def _shows(self, text: str, timeout_s: float) -> bool:
-        loc = self.frame.get_by_text(text, exact=False).first
-        try:
-            loc.wait_for(state="attached", timeout=timeout_s * 1000.0)
-        except Exception:  # playwright's TimeoutError: not shown (yet)
-            return False
-        return True
-
     def canvas_box(self) -> dict | None:
         """The box on the page of viser's WebGL canvas, None while there is none.
 
-        viser's client has more than one canvas, the first of them 0 × 0 pixels: the view is
-        the largest one. (A click placed with the first canvas's box misses the view.)"""
+        viser's client has more than one canvas, the first of them 0 × 0: the view is the
+        largest one on screen. (By its box, not its pixel buffer: viser lowers the buffer's
+        resolution when it draws slowly, and a click placed on another canvas misses.)"""
         try:
             index = self.frame.locator("body").evaluate(
                 "() => { let best = -1, area = 0;"
                 " document.querySelectorAll('canvas').forEach((c, i) => {"
-                " const a = c.width * c.height; if (a > area) { area = a; best = i; } });"
+                " const r = c.getBoundingClientRect(), a = r.width * r.height;"
+                " if (a > area) { area = a; best = i; } });"
                 " return best; }", timeout=self.timeout_ms)
             if index < 0:
                 return None
@@ -120,6 +105,21 @@ class SceneClicker:
         except Exception:  # playwright's TimeoutError: the view is being re-made just now
             return None
         return b if b is not None and b["width"] > 50 and b["height"] > 50 else None
+
+    def under(self, x: float, y: float, box: dict) -> str:
+        """What the view has at (x, y) of ``box`` (for a failure message): a tag name."""
+        try:
+            return self.frame.locator("body").evaluate(
+                "([x, y]) => { const e = document.elementFromPoint(x, y);"
+                " return e ? e.tagName + (e.className ? '.' + e.className : '') : 'nothing'; }",
+                [box["x"] + x - self._frame_origin()[0], box["y"] + y - self._frame_origin()[1]],
+                timeout=30000)
+        except Exception as err:  # playwright's errors: say so rather than fail here
+            return f"? ({type(err).__name__})"
+
+    def _frame_origin(self) -> tuple[float, float]:
+        b = self.page.get_by_test_id("scene-frame").bounding_box()
+        return (b["x"], b["y"]) if b else (0.0, 0.0)
 
     def wait_drawn(self) -> dict:
         """Until viser's view is laid out, and the same a moment later; its box."""
@@ -134,55 +134,40 @@ class SceneClicker:
         assert box, "viser's view never settled"
         return box
 
-    def arm_landing_pick(self, token: str, *, attempts: int = 4) -> None:
-        """Unlock editing with ``token`` and tick "click sets landing point" (Edit folder),
-        then fold the folder again: open, it covers the middle of the view."""
-        edit = self.frame.get_by_text("Edit", exact=True)
-        field = self.frame.get_by_label("operator token")
-        button = self.frame.get_by_role("button", name="unlock editing")
-        for _ in range(2 * attempts):  # a click on the minimised panel may only raise it
-            if field.is_visible():
-                break
-            if not edit.is_visible():  # the scene starts with viser's panel minimised
-                expand = self.frame.get_by_label(re.compile(r"^Expand")).first
-                if expand.count():
-                    self._click(expand)
-                    _until(edit.is_visible, 60.0, 1.0)
-                continue
-            self._click(edit)
-            try:
-                field.wait_for(state="visible", timeout=60000)
-            except Exception:  # playwright's TimeoutError: the folder did not open (yet)
-                continue
-        for _ in range(attempts):
-            self._click(field)
-            self.page.keyboard.press("Control+A")
-            self.page.keyboard.type(token)
-            # viser sends the text on change; the button press must reach the server after it.
-            _until(lambda: _value(field) == token, 10.0)
-            self._click(button)
-            if self._shows("editing unlocked", 20.0):
-                break
-        else:
-            raise AssertionError("the 3-D view did not unlock editing with the operator token")
-        pick = self.frame.get_by_label("click sets landing point")
-        for _ in range(attempts):
-            if pick.is_checked():
-                break
-            self._click(pick)
-            _until(pick.is_checked, 10.0)
-        assert pick.is_checked(), "could not tick 'click sets landing point'"
-        self._click(edit)
+    def armed(self) -> bool:
+        status = self.page.get_by_test_id("landing-pick-status")
+        return status.get_attribute("data-armed") == "true"
 
-    def click_point(self, point_l: Sequence[float], api: str, *,
-                    attempts: int = 20) -> list[float]:
-        """Click where ``point_l`` (L, m) shows until the console holds a landing point."""
-        for _ in range(attempts):  # the scene may still be filling in on a loaded machine
+    def arm(self) -> None:
+        """Press "pick in 3-D view" until the panel says the pick is armed."""
+        button = self.page.get_by_test_id("landing-pick")
+        for _ in range(4):
+            if self.armed():
+                return
+            button.click(timeout=self.timeout_ms)
+            if _until(self.armed, 30.0):
+                return
+        raise AssertionError("the panel's landing pick did not arm")
+
+    def pick_point(self, point_l: Sequence[float], api: str, *,
+                   attempts: int = 20) -> list[float]:
+        """Arm the pick and click where ``point_l`` (L, m) shows until a point is set."""
+        seen = []
+        for _ in range(attempts):
+            # A click the loaded view sent late may have set it meanwhile: not armed again.
+            point = picked_point(api)
+            if point:
+                return point
+            # Armed again when it timed out (a slow machine) or the click came too early.
+            self.arm()
             box = self.wait_drawn()
             x, y = project(point_l, box["width"], box["height"])
             assert 0 < x < box["width"] and 0 < y < box["height"], "the point is out of view"
             self.page.mouse.click(box["x"] + x, box["y"] + y)
-            point = _until(lambda: landing_point(api), 5.0)
+            point = _until(lambda: picked_point(api), 5.0)
             if point:
                 return point
-        raise AssertionError(f"{attempts} clicks at {point_l} in the 3-D view set no point")
+            seen.append(f"{pick_status(api).get('message')} [under the click: "
+                        f"{self.under(x, y, box)}]")
+        raise AssertionError(f"{attempts} clicks at {point_l} in the 3-D view set no point; "
+                             f"the pick said {seen}")
