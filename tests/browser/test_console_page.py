@@ -347,7 +347,8 @@ def test_frame_time_is_measured(page_of):
 
 def test_layout_fits_1280x800_and_1920x1080(page_of):
     """Everything an operator reads or clicks is on screen, without scrolling, at both sizes;
-    the readouts stay big (legible from 2 m: >= 40 px glyphs)."""
+    the readouts stay big (legible from 2 m: >= 40 px glyphs) and their widest values (sign,
+    4 digits and the point; and "not measured") fit their boxes."""
     page, probe = page_of()
     wait_live(page)
     for w, h in ((1280, 800), (1920, 1080)):
@@ -365,11 +366,30 @@ def test_layout_fits_1280x800_and_1920x1080(page_of):
                 if (r.width < 10 || r.height < 10 || r.left < 0 || r.top < 0
                     || r.right > innerWidth + 0.5 || r.bottom > innerHeight + 0.5) off.push(id);
             }
+            // Each readout with its widest text, set and measured in this one task (the
+            // stream cannot write in between), then given back.
+            const clipped = [], fonts = [];
+            for (const [id, wide] of [['x', '−888.8'], ['y', '−888.8'], ['z', '−888.8'],
+                                      ['roll', '−88.88'], ['pitch', '−88.88'], ['yaw', '−88.88']]) {
+                const e = document.getElementById(`readout-${id}`), box = e.closest('.readout');
+                const text = e.textContent, unmeasured = box.classList.contains('unmeasured');
+                box.classList.remove('unmeasured');
+                for (const [t, cls] of [[wide, false], ['not measured', true]]) {
+                    box.classList.toggle('unmeasured', cls);
+                    e.textContent = t;
+                    if (e.scrollWidth > e.clientWidth || e.clientWidth === 0)
+                        clipped.push(`${id} "${t}": ${e.scrollWidth} > ${e.clientWidth} px`);
+                    if (!cls) fonts.push(parseFloat(getComputedStyle(e).fontSize));
+                }
+                box.classList.toggle('unmeasured', unmeasured);
+                e.textContent = text;
+            }
             const de = document.documentElement;
-            return {off, scroll: [de.scrollWidth - innerWidth, de.scrollHeight - innerHeight],
-                    font: parseFloat(getComputedStyle(document.getElementById('readout-z')).fontSize)};
+            return {off, clipped, scroll: [de.scrollWidth - innerWidth, de.scrollHeight - innerHeight],
+                    font: Math.min(...fonts)};
         }""")
         assert got["off"] == [], (w, h, got)
+        assert got["clipped"] == [], (w, h, got)
         assert got["scroll"][0] <= 0 and got["scroll"][1] <= 0, (w, h, got)
         assert got["font"] >= 40, (w, h, got)
     probe.check()
