@@ -54,6 +54,11 @@ INITIAL_CAMERA_LOOK_AT = (9.0, 0.0, 0.0)
 """...looking toward the target (+x of L)..."""
 INITIAL_CAMERA_FOV_DEG = 75.0
 """...with this vertical field of view, °. Tests project points of L with these three."""
+SOFTWARE_WEBGL_NOTICE_ID = "webgl-software-rendering"
+"""The id of the notification viser's client (1.1, ``BrowserWarning.tsx``) shows, never to
+close by itself, when WebGL runs in software (SwiftShader, llvmpipe: a PC without a GPU). In
+the panel's small iframe it covers a third of the 3-D view, so each client is told to remove
+it as it connects; the panel says the same in one line outside the view (``scene-software``)."""
 
 SCANNER_COLOURS: dict[str, tuple[int, int, int]] = {
     "horizontal": (40, 175, 255),
@@ -597,8 +602,27 @@ class ConsoleScene:
             self.submit(frame)
 
     def _on_client_connect(self, client: viser.ClientHandle) -> None:
+        _remove_software_webgl_notice(client)
         # Behind and above the LRU, looking toward the target (+x of L).
         client.camera.up_direction = (0.0, 0.0, 1.0)
         client.camera.position = INITIAL_CAMERA_POSITION
         client.camera.look_at = INITIAL_CAMERA_LOOK_AT
         client.camera.fov = np.deg2rad(INITIAL_CAMERA_FOV_DEG)
+
+
+def _remove_software_webgl_notice(client: viser.ClientHandle) -> None:
+    """Remove viser's "Software WebGL rendering detected" notification from ``client``.
+
+    The client shows it as it mounts, before its websocket connects, so a removal sent on
+    connect comes after it. viser has no option for it and hands out no handle to it: this
+    sends viser's own removal message with the notification's fixed id (private API of
+    viser 1.1; tests/browser/test_console_page.py fails if a later viser breaks it).
+    """
+    try:
+        from viser._messages import RemoveNotificationMessage
+
+        client._websock_connection.queue_message(  # private: see the docstring
+            RemoveNotificationMessage(SOFTWARE_WEBGL_NOTICE_ID))
+    except Exception:  # a viser without this message: the notice stays, the scene works
+        log.warning("could not remove viser's software-WebGL notice", exc_info=True)
+

@@ -195,10 +195,31 @@ function sceneUrl(port) {
   const q = sceneDpr === "auto" ? "" : `?fixedDpr=${encodeURIComponent(sceneDpr)}`;
   return `${location.protocol}//${location.hostname}:${port}/${q}`;
 }
+// WebGL drawn by the CPU (no GPU, or it is switched off): viser's own notice of it covers a
+// third of the small 3-D view and never closes (the scene server removes it), so the page
+// says it here, in one corner, once.
+function softwareRenderer() {
+  const gl = document.createElement("canvas").getContext("webgl2") || document.createElement("canvas").getContext("webgl");
+  if (!gl) return null;
+  const info = gl.getExtension("WEBGL_debug_renderer_info");
+  const renderer = info ? String(gl.getParameter(info.UNMASKED_RENDERER_WEBGL)) : "";
+  const lose = gl.getExtension("WEBGL_lose_context");
+  if (lose) lose.loseContext(); // not kept: this page draws no WebGL itself
+  return /swiftshader|llvmpipe|softpipe|software/i.test(renderer) ? renderer : null;
+}
+function showSoftwareRenderer() {
+  const renderer = softwareRenderer();
+  const badge = document.getElementById("scene-software");
+  badge.hidden = renderer === null;
+  if (renderer !== null) {
+    badge.title = `The 3-D view is drawn in software, not on a GPU (${renderer}): it costs CPU and may be slow. ?scene=0 leaves it out.`;
+  }
+}
 async function loadScene() {
   const frame = document.getElementById("scene-frame");
   const note = document.getElementById("scene-note");
   if (!sceneWanted) { note.hidden = false; note.textContent = "3-D view off (?scene=0)"; return; }
+  if (viserPort === null) showSoftwareRenderer();
   try {
     const s = await get("/scene");
     const port = s.viser_port;

@@ -143,6 +143,27 @@ def test_viser_iframe_renders_webgl(page_of):
     probe.check()
 
 
+def test_scene_frame_has_no_share_button_nor_software_webgl_notice(page_of):
+    """The share button is off (an offline LAN), and viser's "Software WebGL rendering
+    detected" notice (it never closes, and covered a third of the view) is removed, while the
+    panel still says so in its corner. At 1280x800 viser lays its panel out as a bottom sheet
+    whose header holds the share button when it is on."""
+    page, probe = page_of(scene=True)
+    frame = page.frame_locator("[data-testid=scene-frame]")
+    # connected: the header's connection icon and its settings button are in the DOM
+    frame.locator("svg.tabler-icon-cloud-check").first.wait_for(state="attached")
+    assert frame.locator("svg.tabler-icon-adjustments").count() >= 1, "viser's header not found"
+    assert frame.locator("svg.tabler-icon-share").count() == 0, "viser's share button is shown"
+    # The panel's badge names the renderer: SwiftShader, so viser did show its notice...
+    badge = page.get_by_test_id("scene-software")
+    badge.wait_for(state="visible")
+    assert "SwiftShader" in badge.get_attribute("title")
+    # ...which the scene server removes as the client connects.
+    notices = frame.locator(".mantine-Notification-root", has_text="Software WebGL")
+    assert wait_until(lambda: notices.count() == 0, 10.0, 0.2), "viser's notice still shown"
+    probe.check()
+
+
 def test_recording_start_stop_download_and_replay(page_of, console, tmp_path):
     page, probe = page_of()
     wait_live(page)
