@@ -112,10 +112,17 @@ def test_readouts_change_and_strip_charts_draw(page_of):
     # the status bar: each sensor of /status with its rate (and latency) and down flag, the
     # output gate and the link, as the backend has them
     st = api(page, "GET", "/status")["body"]
-    for name, sensor in st["sensors"].items():
+    for name in st["sensors"]:
         shown = page.get_by_test_id(f"sensor-{name}")
         assert shown.count() == 1, name
-        assert ("DOWN" in shown.inner_text()) == bool(sensor["down"]), name
+
+        def agrees(name=name, shown=shown) -> bool:
+            # The page has the status from its stream: on a loaded machine a scanner can go
+            # down or up between its frame and this request, so ask again until both agree.
+            down = api(page, "GET", "/status")["body"]["sensors"][name]["down"]
+            return ("DOWN" in shown.inner_text()) == bool(down)
+
+        assert wait_until(agrees, 5.0, 0.3), name
         assert "Hz" in shown.inner_text() and "latency p50" in shown.get_attribute("title")
     assert page.get_by_test_id("gate-state").inner_text() in ("ON", "OFF")
     assert page.get_by_test_id("link").get_attribute("data-state") == "open"
