@@ -141,8 +141,8 @@ def test_viser_iframe_renders_webgl(page_of):
     def rendered() -> bool:
         img = pixels(page.screenshot(clip=box, timeout=120000))
         h, w = img.shape[:2]
-        # Lower left of the view: WebGL only (viser's HTML notice sits top left, its panel
-        # bottom right), where the grid and the stern outline are drawn.
+        # Lower left of the view: WebGL only (viser's notices sit top left, its panel bottom
+        # right, the page's software badge top right), where the grid and the stern are drawn.
         spread.append(float(img[int(0.45 * h):, : int(0.4 * w)].std()))
         return spread[-1] > 2.0
 
@@ -379,6 +379,8 @@ def test_layout_fits_1280x800_and_1920x1080(page_of):
     4 digits and the point; and "not measured") fit their boxes."""
     page, probe = page_of()
     wait_live(page)
+    # the status bar at its full width: the sensors arrive with the first status frame
+    page.wait_for_function("() => document.querySelectorAll('#sensors .sensor').length > 0")
     for w, h in ((1280, 800), (1920, 1080)):
         page.set_viewport_size({"width": w, "height": h})
         page.wait_for_function(f"() => innerWidth === {w} && innerHeight === {h}")
