@@ -112,10 +112,17 @@ def test_readouts_change_and_strip_charts_draw(page_of):
     # the status bar: each sensor of /status with its rate (and latency) and down flag, the
     # output gate and the link, as the backend has them
     st = api(page, "GET", "/status")["body"]
-    for name, sensor in st["sensors"].items():
+    for name in st["sensors"]:
         shown = page.get_by_test_id(f"sensor-{name}")
         assert shown.count() == 1, name
-        assert ("DOWN" in shown.inner_text()) == bool(sensor["down"]), name
+
+        def agrees(name=name, shown=shown) -> bool:
+            # The page has the status from its stream: on a loaded machine a scanner can go
+            # down or up between its frame and this request, so ask again until both agree.
+            down = api(page, "GET", "/status")["body"]["sensors"][name]["down"]
+            return ("DOWN" in shown.inner_text()) == bool(down)
+
+        assert wait_until(agrees, 5.0, 0.3), name
         assert "Hz" in shown.inner_text() and "latency p50" in shown.get_attribute("title")
     assert page.get_by_test_id("gate-state").inner_text() in ("ON", "OFF")
     assert page.get_by_test_id("link").get_attribute("data-state") == "open"
@@ -134,12 +141,33 @@ def test_viser_iframe_renders_webgl(page_of):
     def rendered() -> bool:
         img = pixels(page.screenshot(clip=box, timeout=120000))
         h, w = img.shape[:2]
-        # Lower left of the view: WebGL only (viser's HTML notice sits top left, its panel
-        # bottom right), where the grid and the stern outline are drawn.
+        # Lower left of the view: WebGL only (viser's notices sit top left, its panel bottom
+        # right, the page's software badge top right), where the grid and the stern are drawn.
         spread.append(float(img[int(0.45 * h):, : int(0.4 * w)].std()))
         return spread[-1] > 2.0
 
     assert wait_until(rendered, 30.0, 0.5), f"the 3-D view stayed blank (pixel std {spread})"
+    probe.check()
+
+
+def test_scene_frame_has_no_share_button_nor_software_webgl_notice(page_of):
+    """The share button is off (an offline LAN), and viser's "Software WebGL rendering
+    detected" notice (it never closes, and covered a third of the view) is removed, while the
+    panel still says so in its corner. At 1280x800 viser lays its panel out as a bottom sheet
+    whose header holds the share button when it is on."""
+    page, probe = page_of(scene=True)
+    frame = page.frame_locator("[data-testid=scene-frame]")
+    # connected: the header's connection icon and its settings button are in the DOM
+    frame.locator("svg.tabler-icon-cloud-check").first.wait_for(state="attached")
+    assert frame.locator("svg.tabler-icon-adjustments").count() >= 1, "viser's header not found"
+    assert frame.locator("svg.tabler-icon-share").count() == 0, "viser's share button is shown"
+    # The panel's badge names the renderer: SwiftShader, so viser did show its notice...
+    badge = page.get_by_test_id("scene-software")
+    badge.wait_for(state="visible")
+    assert "SwiftShader" in badge.get_attribute("title")
+    # ...which the scene server removes as the client connects.
+    notices = frame.locator(".mantine-Notification-root", has_text="Software WebGL")
+    assert wait_until(lambda: notices.count() == 0, 10.0, 0.2), "viser's notice still shown"
     probe.check()
 
 
@@ -379,9 +407,12 @@ def test_frame_time_is_measured(page_of):
 
 def test_layout_fits_1280x800_and_1920x1080(page_of):
     """Everything an operator reads or clicks is on screen, without scrolling, at both sizes;
-    the readouts stay big (legible from 2 m: >= 40 px glyphs)."""
+    the readouts stay big (legible from 2 m: >= 40 px glyphs) and their widest values (sign,
+    4 digits and the point; and "not measured") fit their boxes."""
     page, probe = page_of()
     wait_live(page)
+    # the status bar at its full width: the sensors arrive with the first status frame
+    page.wait_for_function("() => document.querySelectorAll('#sensors .sensor').length > 0")
     for w, h in ((1280, 800), (1920, 1080)):
         page.set_viewport_size({"width": w, "height": h})
         page.wait_for_function(f"() => innerWidth === {w} && innerHeight === {h}")
@@ -397,11 +428,30 @@ def test_layout_fits_1280x800_and_1920x1080(page_of):
                 if (r.width < 10 || r.height < 10 || r.left < 0 || r.top < 0
                     || r.right > innerWidth + 0.5 || r.bottom > innerHeight + 0.5) off.push(id);
             }
+            // Each readout with its widest text, set and measured in this one task (the
+            // stream cannot write in between), then given back.
+            const clipped = [], fonts = [];
+            for (const [id, wide] of [['x', '−888.8'], ['y', '−888.8'], ['z', '−888.8'],
+                                      ['roll', '−88.88'], ['pitch', '−88.88'], ['yaw', '−88.88']]) {
+                const e = document.getElementById(`readout-${id}`), box = e.closest('.readout');
+                const text = e.textContent, unmeasured = box.classList.contains('unmeasured');
+                box.classList.remove('unmeasured');
+                for (const [t, cls] of [[wide, false], ['not measured', true]]) {
+                    box.classList.toggle('unmeasured', cls);
+                    e.textContent = t;
+                    if (e.scrollWidth > e.clientWidth || e.clientWidth === 0)
+                        clipped.push(`${id} "${t}": ${e.scrollWidth} > ${e.clientWidth} px`);
+                    if (!cls) fonts.push(parseFloat(getComputedStyle(e).fontSize));
+                }
+                box.classList.toggle('unmeasured', unmeasured);
+                e.textContent = text;
+            }
             const de = document.documentElement;
-            return {off, scroll: [de.scrollWidth - innerWidth, de.scrollHeight - innerHeight],
-                    font: parseFloat(getComputedStyle(document.getElementById('readout-z')).fontSize)};
+            return {off, clipped, scroll: [de.scrollWidth - innerWidth, de.scrollHeight - innerHeight],
+                    font: Math.min(...fonts)};
         }""")
         assert got["off"] == [], (w, h, got)
+        assert got["clipped"] == [], (w, h, got)
         assert got["scroll"][0] <= 0 and got["scroll"][1] <= 0, (w, h, got)
         assert got["font"] >= 40, (w, h, got)
     probe.check()
