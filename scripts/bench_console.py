@@ -352,6 +352,8 @@ def main() -> int:
     p.add_argument("--duration", type=float, default=20.0, help="s per measured phase")
     p.add_argument("--warmup", type=float, default=5.0, help="s left out at each start")
     p.add_argument("--soak-min", type=float, default=0.0, help="soak minutes (0: none)")
+    p.add_argument("--fifo", type=int, default=None, metavar="PRIORITY",
+                   help="console.realtime_fifo_priority for the console (default: off)")
     p.add_argument("--rounds", type=int, default=2,
                    help="paired rounds of `lru run` alone and the console (alternating order)")
     args = p.parse_args()
@@ -372,6 +374,7 @@ def main() -> int:
 [console]
 state_dir = "{work / 'state'}"
 recordings_dir = "{work / 'recordings'}"
+{"" if args.fifo is None else f"realtime_fifo_priority = {args.fifo}"}
 [[drivers.telegrams.targets]]
 kind = "json"
 host = "127.0.0.1"

@@ -120,13 +120,16 @@ class ConsoleConfig(StrictModel):
         ),
     )
     realtime_fifo_priority: int | None = Field(
-        10, ge=1, le=99,
+        None, ge=1, le=99,
         description=(
             "SCHED_FIFO priority the real-time process's threads ask for with a live or "
             "simulated source (Linux; needs root or CAP_SYS_NICE; refused, niceness alone, "
-            "said in /status `priority`). A woken sensor or pipeline thread then takes a core "
-            "at once instead of after a web thread's slice. Not for a replay, which runs as "
-            "fast as it may and would starve the web process. Null: niceness only."
+            "said in /status `priority`), e.g. 10 on the vessel's LRU computer. A woken sensor "
+            "or pipeline thread then takes a core at once instead of after a web thread's "
+            "slice. Off by default: a real-time thread preempts everything else on the "
+            "machine (other consoles, tests, a desktop); set it where the console is the "
+            "machine's real-time service. Never for a replay, which runs as fast as it may. "
+            "Null: niceness only."
         ),
     )
     web_nice_fallback: int | None = Field(

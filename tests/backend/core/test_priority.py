@@ -68,3 +68,33 @@ def test_the_web_process_lowers_itself_only_when_the_realtime_priority_was_refus
     assert seen["scene"] == fallback  # web work, though started from the spared thread
     assert seen["web"] == {"requested": 5, "applied": True, "nice": 5,
                            "detail": "niceness 5 on 2 threads", "fifo": None}
+
+
+FIFO_CHILD = textwrap.dedent("""
+    import json, os, threading, time
+    from backend.core.priority import PriorityResult, fifo_threads
+
+    early = threading.Thread(target=time.sleep, args=(2.0,), daemon=True)
+    early.start()
+    result = fifo_threads(10, PriorityResult(-10, True, -10, "niceness -10 on 2 threads"))
+    late = threading.Thread(target=time.sleep, args=(1.0,), daemon=True)
+    late.start()  # started after: it must inherit the policy
+    time.sleep(0.1)
+    policies = [os.sched_getscheduler(int(t)) for t in os.listdir("/proc/self/task")]
+    print(json.dumps({"result": result.as_dict(), "policies": policies,
+                      "fifo": os.SCHED_FIFO, "off": fifo_threads(None, result).as_dict()}))
+""")
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="SCHED_FIFO is Linux's")
+def test_fifo_threads_puts_every_thread_under_sched_fifo_or_says_why_not(tmp_path) -> None:
+    out = subprocess.run([sys.executable, "-c", FIFO_CHILD], cwd=REPO, capture_output=True,
+                         text=True, timeout=60, check=True)
+    seen = json.loads(out.stdout.strip().splitlines()[-1])
+    result = seen["result"]
+    if result["fifo"] == 10:  # root or CAP_SYS_NICE
+        assert set(seen["policies"]) == {seen["fifo"]} and len(seen["policies"]) == 3
+        assert result["detail"] == "niceness -10 on 2 threads; SCHED_FIFO 10 on 2 threads"
+    else:
+        assert "SCHED_FIFO 10 refused" in result["detail"] and seen["fifo"] not in seen["policies"]
+    assert seen["off"] == result  # None leaves the policy and the result as they are

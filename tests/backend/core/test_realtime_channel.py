@@ -86,14 +86,10 @@ def test_status_carries_the_contract_fields(console) -> None:
     # Granted (root, CAP_SYS_NICE) or refused and then the web process lowered itself.
     assert realtime["applied"] == (realtime["nice"] == -10)
     assert realtime["applied"] or status["priority"]["web"]["requested"] == 5
-    # SCHED_FIFO (console.realtime_fifo_priority) on every real-time thread, or said refused.
+    # SCHED_FIFO is off by default (console.realtime_fifo_priority): the normal policy.
     rt_pid = session.hello()["rt_pid"]
     policies = {os.sched_getscheduler(int(tid)) for tid in os.listdir(f"/proc/{rt_pid}/task")}
-    if realtime["fifo"] == 10:
-        assert policies == {os.SCHED_FIFO}, policies
-        assert os.sched_getscheduler(0) == os.SCHED_OTHER  # the web process keeps its own
-    else:
-        assert "SCHED_FIFO 10 refused" in realtime["detail"] and policies == {os.SCHED_OTHER}
+    assert realtime["fifo"] is None and policies == {os.SCHED_OTHER}, (realtime, policies)
     assert status["link"] == "ATTACHED" and status["source"] == "simulate"
     assert status["rt_pid"] == session.hello()["rt_pid"] != os.getpid()
     assert set(status["sensors"]) == {"horizontal", "vertical", "imu"}
