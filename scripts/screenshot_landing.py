@@ -17,13 +17,10 @@ telescope's state.
 from __future__ import annotations
 
 import argparse
-import json
 import subprocess
 import sys
 import tempfile
 import time
-import urllib.error
-import urllib.request
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -38,19 +35,15 @@ from console_browser import (  # noqa: E402
     make_token,
 )
 
-from tests.helpers.scene_click import TUBE_FRONT_L, SceneClicker  # noqa: E402
+from tests.helpers.scene_click import (  # noqa: E402
+    TUBE_FRONT_L,
+    SceneClicker,
+    call_api,
+    switch_gate_on,
+)
 
 WAIT_S = 600.0
 """Deadline for each step (a loaded machine draws viser's view every few seconds), s."""
-
-
-def _call(url: str, token: str | None = None, body: object = None, method: str = "GET"):
-    req = urllib.request.Request(url, method=method, data=None if body is None else
-                                 json.dumps(body).encode(),
-                                 headers={"Content-Type": "application/json",
-                                          **({"Authorization": f"Bearer {token}"} if token else {})})
-    with urllib.request.urlopen(req, timeout=5.0) as r:  # noqa: S310 - 127.0.0.1 only
-        return json.loads(r.read() or b"null")
 
 
 def _until(fn, what: str, timeout_s: float = WAIT_S, step_s: float = 0.5):
@@ -60,18 +53,6 @@ def _until(fn, what: str, timeout_s: float = WAIT_S, step_s: float = 0.5):
             raise SystemExit(f"timed out waiting for {what}")
         time.sleep(step_s)
     return v
-
-
-def _gate_on(api: str, control: str) -> bool:
-    st = _call(f"{api}/status")
-    if st.get("output_enabled"):
-        return True
-    if st.get("status") == "OK":
-        try:
-            _call(f"{api}/output", control, {"enabled": True}, "POST")
-        except urllib.error.HTTPError:  # refused while the reference settles
-            pass
-    return False
 
 
 def main() -> int:
@@ -92,8 +73,8 @@ def main() -> int:
         control = make_token(work / "state", "screenshot-control", "control")
         with console_process(work, ["--replay", str(recording)]) as (url, token):
             api = f"{url}/api/v1"
-            _until(lambda: _gate_on(api, control), "an OK pose")
-            _call(f"{api}/replay", token, {"action": "pause"}, "POST")
+            _until(lambda: switch_gate_on(api, control), "an OK pose")
+            call_api(f"{api}/replay", token, {"action": "pause"}, "POST")
             with sync_playwright() as p:
                 browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
                 # A bridge screen: viser's view wider than its 576 px "mobile" layout.
@@ -113,13 +94,13 @@ def main() -> int:
                 page.get_by_test_id("tab-landing").click()
                 point = scene.pick_point(TUBE_FRONT_L, api)
                 print(f"clicked the tube: landing point {point}")
-                _call(f"{api}/replay", token, {"action": "seek", "t": 0.0}, "POST")
-                _call(f"{api}/replay", token, {"action": "play"}, "POST")
-                _until(lambda: not _call(f"{api}/status").get("output_enabled"), "the reset")
-                _until(lambda: _gate_on(api, control), "an OK pose after the seek")
+                call_api(f"{api}/replay", token, {"action": "seek", "t": 0.0}, "POST")
+                call_api(f"{api}/replay", token, {"action": "play"}, "POST")
+                _until(lambda: not call_api(f"{api}/status").get("output_enabled"), "the reset")
+                _until(lambda: switch_gate_on(api, control), "an OK pose after the seek")
 
                 def shown():
-                    _gate_on(api, control)  # on again after a DEGRADED moment under load
+                    switch_gate_on(api, control)  # on again after a DEGRADED moment under load
                     # Now, and after the first LANDING POSSIBLE (not the warm-up MARGINAL of
                     # the start); one call: on a loaded machine each takes a while.
                     v = page.evaluate(

@@ -14,32 +14,20 @@ once the pose is OK.
 
 from __future__ import annotations
 
-import json
 import subprocess
 import time
-import urllib.error
-import urllib.request
 from pathlib import Path
 
 import pytest
 
 from tests.helpers.browser import CHROMIUM, LRU, Console, open_page, wait_until
-from tests.helpers.scene_click import TUBE_FRONT_L, SceneClicker
+from tests.helpers.scene_click import TUBE_FRONT_L, SceneClicker, call_api, switch_gate_on
 
 SCENARIO = "assist_drift_short"
 RECORDED_S = 75.0
 
 if not Path(CHROMIUM).exists():  # pragma: no cover - `make test` installs it
     pytest.skip("Debian chromium missing (make browser)", allow_module_level=True)
-
-
-def _json(url, token=None, body=None, method="GET"):
-    req = urllib.request.Request(url, method=method, data=None if body is None else
-                                 json.dumps(body).encode(), headers={
-                                     "Content-Type": "application/json",
-                                     **({"Authorization": f"Bearer {token}"} if token else {})})
-    with urllib.request.urlopen(req, timeout=5.0) as r:  # noqa: S310 - 127.0.0.1 only
-        return json.loads(r.read() or b"null")
 
 
 @pytest.fixture(scope="module")
@@ -64,25 +52,12 @@ def drift_console(tmp_path_factory):
 
 
 def _ok(api):
-    return _json(f"{api}/status").get("status") == "OK"
-
-
-def _gate_attempt(api, control_token):
-    """The output gate is on, or switched on now (control role) if the pose is OK."""
-    st = _json(f"{api}/status")
-    if st.get("output_enabled"):
-        return True
-    if st.get("status") == "OK":
-        try:
-            _json(f"{api}/output", control_token, {"enabled": True}, "POST")
-        except urllib.error.HTTPError:  # refused while the reference settles: again
-            pass
-    return False
+    return call_api(f"{api}/status").get("status") == "OK"
 
 
 def _gate_on(api, control_token):
     """The output gate on, once the pose is OK: else "output gate off" holds."""
-    return wait_until(lambda: _gate_attempt(api, control_token), 120.0, 0.5)
+    return wait_until(lambda: switch_gate_on(api, control_token), 120.0, 0.5)
 
 
 @pytest.mark.timeout(1200)  # a deadline for a loaded machine; about a minute when quiet
@@ -97,7 +72,7 @@ def test_click_landing_point_then_drift_goes_possible_marginal_not_possible(
         print(f"{time.monotonic() - started:6.1f} s  {what}", flush=True)
     # Scan points in the scene (the pose is OK), then hold the replay until the point is set.
     assert _gate_on(api, console.control_token), "the replay's pose never became OK"
-    _json(f"{api}/replay", console.token, {"action": "pause"}, "POST")
+    call_api(f"{api}/replay", console.token, {"action": "pause"}, "POST")
     step("pose OK, gate on, replay paused")
 
     # A bridge screen, as the README's screenshot.
@@ -132,16 +107,16 @@ def test_click_landing_point_then_drift_goes_possible_marginal_not_possible(
         page.wait_for_function(
             "() => { const s = document.querySelector('[data-testid=landing-pick-status]');"
             " return s.dataset.armed === 'false' && s.textContent.includes('landing point set'); }")
-        events = _json(f"{api}/events")["events"]
+        events = call_api(f"{api}/events")["events"]
         assert any(e["kind"] == "landing_pick" and e["actor"] == "bridge-operator"
                    for e in events), events[-5:]
         assert any(e["kind"] == "landing_point" and e["actor"] == "bridge-operator"
                    for e in events), events[-5:]
 
         # The drift, from the start: the reference resets, the gate goes on again once OK.
-        _json(f"{api}/replay", console.token, {"action": "seek", "t": 0.0}, "POST")
-        _json(f"{api}/replay", console.token, {"action": "play"}, "POST")
-        assert wait_until(lambda: not _json(f"{api}/status").get("output_enabled"), 60.0, 0.2)
+        call_api(f"{api}/replay", console.token, {"action": "seek", "t": 0.0}, "POST")
+        call_api(f"{api}/replay", console.token, {"action": "play"}, "POST")
+        assert wait_until(lambda: not call_api(f"{api}/status").get("output_enabled"), 60.0, 0.2)
         assert _gate_on(api, console.control_token), "no OK pose after the seek"
         step("replay from the start, pose OK, gate on again")
 
@@ -165,7 +140,7 @@ def test_click_landing_point_then_drift_goes_possible_marginal_not_possible(
         def watch():
             # The gangway control's part: on a loaded machine the pose may turn DEGRADED for a
             # moment, which drops the gate; it is switched on again once the pose is OK.
-            _gate_attempt(api, console.control_token)
+            switch_gate_on(api, console.control_token)
             return telescope_red()
 
         # A deadline, not a timing: the telescope passes its limit about 63 s after the seek.
@@ -190,7 +165,7 @@ def test_click_landing_point_then_drift_goes_possible_marginal_not_possible(
         for h in before_red:
             assert h["instant"] or "red" not in h["raw"].values(), h
         assert page.get_by_test_id("joint-telescope").get_attribute("data-state") == "red"
-        body = _json(f"{api}/landing")
+        body = call_api(f"{api}/landing")
         assert body["verdict"] == "NOT POSSIBLE"
         assert any("telescope" in r for r in body["reasons"]), body["reasons"]
         assert body["sudden"] == []

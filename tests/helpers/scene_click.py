@@ -16,6 +16,7 @@ from __future__ import annotations
 import json
 import math
 import time
+import urllib.error
 import urllib.request
 from collections.abc import Sequence
 
@@ -49,6 +50,29 @@ def _cross(a, b):
 def _unit(a):
     n = math.sqrt(sum(v * v for v in a))
     return [v / n for v in a]
+
+
+def call_api(url: str, token: str | None = None, body: object = None, method: str = "GET"):
+    """One JSON request to the console (a bearer token if given); the decoded answer."""
+    req = urllib.request.Request(url, method=method, data=None if body is None else
+                                 json.dumps(body).encode(),
+                                 headers={"Content-Type": "application/json",
+                                          **({"Authorization": f"Bearer {token}"} if token else {})})
+    with urllib.request.urlopen(req, timeout=5.0) as r:  # noqa: S310 - 127.0.0.1 only
+        return json.loads(r.read() or b"null")
+
+
+def switch_gate_on(api: str, control_token: str) -> bool:
+    """The output gate is on, or switched on now (control role) if the pose is OK."""
+    st = call_api(f"{api}/status")
+    if st.get("output_enabled"):
+        return True
+    if st.get("status") == "OK":
+        try:
+            call_api(f"{api}/output", control_token, {"enabled": True}, "POST")
+        except urllib.error.HTTPError:  # refused while the reference settles: again
+            pass
+    return False
 
 
 def pick_status(api: str) -> dict:
