@@ -21,7 +21,7 @@ the raw scene (:func:`~.scene_frame.raw_scanner_body`: the console places the po
 L); with no console attached it builds no frame at all. Each console then has its own
 sender thread and bounded queue (:class:`~backend.core.channel.ChannelServer`). The
 process also runs ahead of the web process on the CPU (``console.realtime_nice`` and,
-live or simulated, ``SCHED_FIFO``: :mod:`.priority`). A slow or dead console loses frames; the
+when configured, live or simulated, ``SCHED_FIFO``: :mod:`.priority`). A slow or dead console loses frames; the
 live path never notices. Commands run on one command thread, each answered by an ``ack``;
 what they do to the pipeline runs on the pipeline thread between samples
 (:class:`~lru_core.live.control.LiveControl`). So does the status snapshot, 5 times a second
