@@ -97,8 +97,9 @@ def test_thread_applies_submitted_frames(scene):
         scene.listener("scene", make_frame(1.0 + k * 0.01))
         scene.listener("output", {"t": 1.0})  # other kinds are ignored
     # The thread may take an early frame before the last one lands in its slot; it must
-    # end on the newest.
-    deadline = time.monotonic() + 5.0
+    # end on the newest. A deadline, not a timing: in CI at load 15 the first frame (every
+    # node created) took over 5 s.
+    deadline = time.monotonic() + 60.0
     while time.monotonic() < deadline and not (
         scene.latest is not None and scene.latest.t == pytest.approx(1.04)
     ):
