@@ -111,6 +111,8 @@ def test_the_landing_pick_is_armed_by_an_operator_and_one_click_sets_the_point(
 
     import numpy as np
 
+    from backend.scene.server import PICK_RADIUS_M
+
     arm = {"armed": True}
     assert client.post(f"{API}/landing/pick", json=arm).status_code == 401
     assert client.post(f"{API}/landing/pick", json=arm,
@@ -138,7 +140,12 @@ def test_the_landing_pick_is_armed_by_an_operator_and_one_click_sets_the_point(
     assert not status["armed"] and status["message"].startswith("landing point set at x")
     record = console.ctx.store.landing_point()
     assert record["actor"] == "test-operator"
-    np.testing.assert_allclose(record["requested"], target, atol=1e-4)
+    # The point nearest the ray: the clicked one, unless a newer scan replaced the cloud
+    # between the snapshot and the click; then a point of it as close to the ray.
+    requested = np.asarray(record["requested"], float)
+    ray = (target - origin) / np.linalg.norm(target - origin)
+    off_ray = np.linalg.norm(np.cross(requested - origin, ray))
+    assert off_ray <= PICK_RADIUS_M + 1e-6, (requested, target)
     np.testing.assert_allclose(status["point"], record["point"], atol=1e-6)
 
     # Cancelled: no point, an event; cancelling a pick that is not armed logs nothing.

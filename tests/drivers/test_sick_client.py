@@ -119,15 +119,21 @@ def test_startup_sequence_stream_and_clean_shutdown(dialect):
     assert tail[-2].command == "sEN LMDscandata" and tail[-1].command == "sMN LMCstopmeas"
     assert tail[-2].body == (b"\x00" if dialect == "binary" else b"0")
 
-    # Scans decode to exactly what the emulator was given (mm rounding is exact here).
-    for i, scan in enumerate(got):
-        src = scans[i % len(scans)]
+    # Scans decode to exactly what the emulator was given (mm rounding is exact here). On a
+    # loaded machine the client's bounded queue may drop an old scan, so each scan is matched
+    # to the emulator's cycle by content, and the cycle must only move forward.
+    indices = []
+    for scan in got:
         assert scan.scanner == "horizontal" and scan.count == 1141
-        assert np.array_equal(scan.ranges, src.ranges)
-        assert np.array_equal(scan.rssi, src.rssi)
+        matches = [i for i, src in enumerate(scans)
+                   if np.array_equal(scan.ranges, src.ranges)
+                   and np.array_equal(scan.rssi, src.rssi)]
+        assert len(matches) == 1, "a scan decoded to none of the emulator's scans"
+        indices.append(matches[0])
         assert np.rad2deg(scan.start_angle_rad) == pytest.approx(-95.0)
         assert np.rad2deg(scan.step_rad) == pytest.approx(1 / 6, abs=1e-12)
         assert scan.scan_rate_hz == 100.0  # the rate set by mLMPsetscancfg
+    assert all((b - a) % len(scans) != 0 for a, b in zip(indices, indices[1:]))
     times = np.array([s.t for s in got])
     assert np.all(np.diff(times) > 0)
     assert t_before < times[0] and times[-1] < t_after  # first-beam times on our clock

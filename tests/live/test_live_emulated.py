@@ -20,7 +20,7 @@ from lru_core.types import LaserScan
 
 @pytest.fixture(scope="module")
 def streamed():
-    feed = SimulatedFeed("default", duration_s=3.0, precompute=True)
+    feed = SimulatedFeed("default", duration_s=5.0, precompute=True)
     emu = EmulatedSensors(feed)
     hub = SampleHub()
     imu = ImuUdpSensor("imu", hub, host="127.0.0.1", port=0)
@@ -31,12 +31,16 @@ def streamed():
     sim_imu = [s.t for s in feed._imu]  # no faults: the k-th datagram is the k-th sample
     for s in sensors:
         s.start()
+    # Collect until both scanners and the IMU have enough, with a deadline rather than a
+    # fixed window: on a loaded machine the start-up takes longer.
     items = []
-    end = time.monotonic() + 2.5
-    while time.monotonic() < end:
+    counts = {"horizontal": 0, "vertical": 0, "imu": 0}
+    end = time.monotonic() + 12.0
+    while time.monotonic() < end and (min(counts.values()) < 50 or counts["imu"] < 250):
         a = hub.get(0.05)
         if a is not None:
             items.append(a)
+            counts[a.sample.scanner if isinstance(a.sample, LaserScan) else "imu"] += 1
     health = {s.name: s.health() for s in sensors}
     for s in sensors:
         s.stop()
@@ -49,7 +53,7 @@ def test_scans_stream_from_both_scanners_in_order_without_duplicates(streamed) -
     for name in ("horizontal", "vertical"):
         keys = [sim_scans[(name, a.sample.ranges.tobytes())] for a in items
                 if isinstance(a.sample, LaserScan) and a.sample.scanner == name]
-        assert len(keys) >= 40  # 25 Hz for ~2 s after start-up
+        assert len(keys) >= 40  # 25 Hz; collected until 50 or the deadline
         steps = np.round(np.diff(keys) * 25.0)
         assert np.all(steps >= 1), "each simulated scan at most once, in order"
         # An emulator thread woken too late (a loaded CI machine) skips a scan rather than

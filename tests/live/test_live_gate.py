@@ -60,7 +60,7 @@ def test_gate_rules_with_a_driven_clock() -> None:
 SCANNERS = ("horizontal", "vertical")
 
 
-def _wait(predicate, timeout: float = 20.0) -> bool:
+def _wait(predicate, timeout: float = 60.0) -> bool:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         if predicate():
@@ -95,7 +95,7 @@ def gated(tmp_path_factory):
     marks: dict = {}
     errors: list = []
     path = tmp_path_factory.mktemp("gate") / "commands.sqlite"
-    session = LiveSession(cfg, simulate="default", duration_s=40.0, in_process=True, seed=3,
+    session = LiveSession(cfg, simulate="default", duration_s=90.0, in_process=True, seed=3,
                           gate=gate)
     with session:
         session.events.add_listener(events.append)
@@ -141,7 +141,7 @@ def gated(tmp_path_factory):
                 runner.stop()
 
         threading.Thread(target=script, daemon=True).start()
-        report = session.run(40.0)
+        report = session.run(90.0)  # the script stops it sooner
     for sink in sinks.values():
         sink.close()
     if errors:
