@@ -26,7 +26,7 @@ run: $(STAMP)
 	$(BIN)/lru console --simulate default
 
 test: $(STAMP) browser
-	$(BIN)/python -m pytest -n 2 -q --durations=20
+	$(BIN)/python -m pytest -n 2 --dist loadscope -q --durations=20
 
 bench: $(STAMP)
 	$(BIN)/python scripts/bench_simulator.py

@@ -1,6 +1,7 @@
 """Fixtures of the console tests: a real console on the real real-time process.
 
-* ``console``: one app per test session (per xdist worker), bound (on paper) to 0.0.0.0 so
+* ``console``: one app per test module (a console left running would load the machine
+  under every later test of the worker; `make test` keeps a module on one worker), bound (on paper) to 0.0.0.0 so
   that reads need a token, started with ``with TestClient(app)`` so the lifespan runs: it
   spawns a real real-time process on the ``default`` simulator. ``client`` is its TestClient,
   ``tokens`` one token per role.
@@ -29,7 +30,7 @@ from backend.main import create_app
 from lru_core.config import load_config
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def console(tmp_path_factory) -> Iterator[Console]:
     home = tmp_path_factory.mktemp("console")
     config_path = write_config(home)

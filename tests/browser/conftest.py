@@ -27,8 +27,10 @@ def console(tmp_path_factory) -> Iterator[Console]:
     c.stop()
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def browser():
+    # Per module, not per session: Playwright's sync API keeps an event loop running on the
+    # main thread while it is open, which breaks every later test that calls asyncio.run().
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as p:

@@ -9,9 +9,10 @@ import sys
 import time
 
 import numpy as np
+import pytest
 from PIL import Image
 
-from tests.helpers.browser import LRU, login, wait_until
+from tests.helpers.browser import LRU, login, open_page, wait_until
 
 READOUTS = ["x", "y", "z", "roll", "pitch", "yaw"]
 
@@ -66,26 +67,6 @@ def chart_pixels(page, axis: str) -> dict:
     )
 
 
-def test_page_loads_offline_without_console_errors(page_of):
-    page, probe = page_of(scene=True)
-    sockets: list[str] = []
-    page.on("websocket", lambda ws: sockets.append(ws.url))
-    wait_live(page)
-    page.wait_for_function(
-        "() => document.querySelector('[data-testid=status]').dataset.status !== 'UNKNOWN'")
-    # the 3-D view loads its own assets and socket; give it time to fetch everything
-    page.frame_locator("[data-testid=scene-frame]").locator("canvas").first.wait_for(timeout=90000)
-    time.sleep(1.0)
-    probe.check()
-    assert all(u.startswith("ws://127.0.0.1:") for u in sockets), sockets
-    for tid in ("status", "readout-x", "readout-yaw", "record-start", "record-stop",
-                "recordings-list", "box-editor", "scene-frame", "connection-banner", "login",
-                "palette"):
-        assert page.get_by_test_id(tid).count() == 1, tid
-    # (The banner itself is test 7's: on a loaded machine SwiftShader can stall this page
-    # past the 350 ms staleness limit, which rightly shows it here.)
-
-
 def test_readouts_change_and_strip_charts_draw(page_of):
     page, probe = page_of()
     wait_live(page)
@@ -129,46 +110,78 @@ def test_readouts_change_and_strip_charts_draw(page_of):
     probe.check()
 
 
-def test_viser_iframe_renders_webgl(page_of):
-    page, probe = page_of(scene=True, palette="day")  # the night palette dims the view
-    wait_live(page)
-    frame = page.frame_locator("[data-testid=scene-frame]")
-    frame.locator("canvas").first.wait_for(timeout=90000)
-    # viser's client is up, and the scene's points arrive at the scene rate
-    box = page.get_by_test_id("scene-frame").bounding_box()
-    spread: list[float] = []
+class TestSceneView:
+    """The page with its 3-D view, loaded once for these checks: viser's WebGL client on
+    SwiftShader takes most of a minute to draw on a loaded 2-core machine. The day palette,
+    as the night palette dims the view."""
 
-    def rendered() -> bool:
-        img = pixels(page.screenshot(clip=box, timeout=120000))
-        h, w = img.shape[:2]
-        # Lower left of the view: WebGL only (viser's notices sit top left, its panel bottom
-        # right, the page's software badge top right), where the grid and the stern are drawn.
-        spread.append(float(img[int(0.45 * h):, : int(0.4 * w)].std()))
-        return spread[-1] > 2.0
+    @pytest.fixture(scope="class")
+    @classmethod
+    def scene_page(cls, browser, console):
+        ctx, page, probe = open_page(browser, console.url + "/", palette="day")
+        try:
+            wait_live(page)
+            page.wait_for_function(
+                "() => document.querySelector('[data-testid=status]').dataset.status"
+                " !== 'UNKNOWN'")
+            frame = page.frame_locator("[data-testid=scene-frame]")
+            frame.locator("canvas").first.wait_for(timeout=90000)
+            yield page, probe
+        finally:
+            ctx.close()
 
-    assert wait_until(rendered, 30.0, 0.5), f"the 3-D view stayed blank (pixel std {spread})"
-    probe.check()
+    def test_page_loads_offline_without_console_errors(self, scene_page):
+        page, probe = scene_page
+        # the 3-D view loads its own assets and socket; give it time to fetch everything
+        time.sleep(1.0)
+        probe.check()
+        assert probe.sockets and all(u.startswith("ws://127.0.0.1:") for u in probe.sockets), (
+            probe.sockets)
+        for tid in ("status", "readout-x", "readout-yaw", "record-start", "record-stop",
+                    "recordings-list", "box-editor", "scene-frame", "connection-banner",
+                    "login", "palette"):
+            assert page.get_by_test_id(tid).count() == 1, tid
+        # (The banner itself is test 7's: on a loaded machine SwiftShader can stall this page
+        # past the 350 ms staleness limit, which rightly shows it here.)
 
+    def test_viser_iframe_renders_webgl(self, scene_page):
+        page, probe = scene_page
+        # viser's client is up, and the scene's points arrive at the scene rate
+        box = page.get_by_test_id("scene-frame").bounding_box()
+        spread: list[float] = []
 
-def test_scene_frame_has_no_share_button_nor_software_webgl_notice(page_of):
-    """The share button is off (an offline LAN), and viser's "Software WebGL rendering
-    detected" notice (it never closes, and covered a third of the view) is removed, while the
-    panel still says so in its corner. At 1280x800 viser lays its panel out as a bottom sheet
-    whose header holds the share button when it is on."""
-    page, probe = page_of(scene=True)
-    frame = page.frame_locator("[data-testid=scene-frame]")
-    # connected: the header's connection icon and its settings button are in the DOM
-    frame.locator("svg.tabler-icon-cloud-check").first.wait_for(state="attached")
-    assert frame.locator("svg.tabler-icon-adjustments").count() >= 1, "viser's header not found"
-    assert frame.locator("svg.tabler-icon-share").count() == 0, "viser's share button is shown"
-    # The panel's badge names the renderer: SwiftShader, so viser did show its notice...
-    badge = page.get_by_test_id("scene-software")
-    badge.wait_for(state="visible")
-    assert "SwiftShader" in badge.get_attribute("title")
-    # ...which the scene server removes as the client connects.
-    notices = frame.locator(".mantine-Notification-root", has_text="Software WebGL")
-    assert wait_until(lambda: notices.count() == 0, 10.0, 0.2), "viser's notice still shown"
-    probe.check()
+        def rendered() -> bool:
+            img = pixels(page.screenshot(clip=box, timeout=120000))
+            h, w = img.shape[:2]
+            # Lower left of the view: WebGL only (viser's notices sit top left, its panel
+            # bottom right, the page's software badge top right), where the grid and the stern
+            # are drawn.
+            spread.append(float(img[int(0.45 * h):, : int(0.4 * w)].std()))
+            return spread[-1] > 2.0
+
+        assert wait_until(rendered, 30.0, 0.5), f"the 3-D view stayed blank (pixel std {spread})"
+        probe.check()
+
+    def test_scene_frame_has_no_share_button_nor_software_webgl_notice(self, scene_page):
+        """The share button is off (an offline LAN), and viser's "Software WebGL rendering
+        detected" notice (it never closes, and covered a third of the view) is removed, while
+        the panel still says so in its corner. At 1280x800 viser lays its panel out as a
+        bottom sheet whose header holds the share button when it is on."""
+        page, probe = scene_page
+        frame = page.frame_locator("[data-testid=scene-frame]")
+        # connected: the header's connection icon and its settings button are in the DOM
+        frame.locator("svg.tabler-icon-cloud-check").first.wait_for(state="attached")
+        assert frame.locator("svg.tabler-icon-adjustments").count() >= 1, (
+            "viser's header not found")
+        assert frame.locator("svg.tabler-icon-share").count() == 0, "viser's share button is shown"
+        # The panel's badge names the renderer: SwiftShader, so viser did show its notice...
+        badge = page.get_by_test_id("scene-software")
+        badge.wait_for(state="visible")
+        assert "SwiftShader" in badge.get_attribute("title")
+        # ...which the scene server removes as the client connects.
+        notices = frame.locator(".mantine-Notification-root", has_text="Software WebGL")
+        assert wait_until(lambda: notices.count() == 0, 10.0, 0.2), "viser's notice still shown"
+        probe.check()
 
 
 def test_recording_start_stop_download_and_replay(page_of, console, tmp_path):

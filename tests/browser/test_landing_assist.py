@@ -6,8 +6,9 @@ MARGINAL → NOT POSSIBLE and the telescope bar shows amber before red.
 The drift is ``assist_drift_short`` (drift from 30 s, telescope red about 63 s in), simulated
 into a recording and replayed by a real console (``lru console --replay``): the replay is
 paused while the page, viser's WebGL view and the click are made ready (on a loaded 2-core
-machine that alone can take minutes), then sought back to its start and played, so the
-drift always comes after the point is set, however slow the machine. The seek resets the
+machine that alone can take minutes), then sought back to 15 s before the drift and played
+at twice real time, so the drift always comes after the point is set, however slow the
+machine. The seek resets the
 reference and drops the output gate, as on the vessel; the control role enables it again
 once the pose is OK.
 """
@@ -24,7 +25,11 @@ from tests.helpers.browser import CHROMIUM, LRU, Console, open_page, wait_until
 from tests.helpers.scene_click import TUBE_FRONT_L, SceneClicker, call_api, switch_gate_on
 
 SCENARIO = "assist_drift_short"
-RECORDED_S = 75.0
+RECORDED_S = 72.0
+SEEK_S = 15.0
+"""Where the drift is replayed from: the pose is OK and the verdict settled before it starts."""
+SPEED = 2.0
+"""× real time: the verdicts follow the pose time, so this only shortens the wait."""
 
 if not Path(CHROMIUM).exists():  # pragma: no cover - `make test` installs it
     pytest.skip("Debian chromium missing (make browser)", allow_module_level=True)
@@ -113,9 +118,10 @@ def test_click_landing_point_then_drift_goes_possible_marginal_not_possible(
         assert any(e["kind"] == "landing_point" and e["actor"] == "bridge-operator"
                    for e in events), events[-5:]
 
-        # The drift, from the start: the reference resets, the gate goes on again once OK.
-        call_api(f"{api}/replay", console.token, {"action": "seek", "t": 0.0}, "POST")
-        call_api(f"{api}/replay", console.token, {"action": "play"}, "POST")
+        # The drift, from 15 s before it starts, at twice real time: the reference resets,
+        # the gate goes on again once OK.
+        call_api(f"{api}/replay", console.token, {"action": "seek", "t": SEEK_S}, "POST")
+        call_api(f"{api}/replay", console.token, {"action": "play", "speed": SPEED}, "POST")
         assert wait_until(lambda: not call_api(f"{api}/status").get("output_enabled"), 60.0, 0.2)
         assert _gate_on(api, console.control_token), "no OK pose after the seek"
         step("replay from the start, pose OK, gate on again")
@@ -143,7 +149,8 @@ def test_click_landing_point_then_drift_goes_possible_marginal_not_possible(
             switch_gate_on(api, console.control_token)
             return telescope_red()
 
-        # A deadline, not a timing: the telescope passes its limit about 63 s after the seek.
+        # A deadline, not a timing: the telescope passes its limit about 63 s into the
+        # recording, 24 s after the seek at this speed.
         reached = wait_until(watch, 600.0, 0.5)
         hist = history()
         shown = "; ".join(f"{h['verdict']} {h['states'].get('telescope')}"

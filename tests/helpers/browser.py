@@ -158,6 +158,8 @@ class PageProbe:
     def __init__(self) -> None:
         self.errors: list[str] = []
         self.foreign: list[str] = []
+        self.sockets: list[str] = []
+        """Every WebSocket URL the page (and its frames) opened."""
 
     def check(self) -> None:
         assert self.foreign == [], f"requests off 127.0.0.1: {self.foreign}"
@@ -192,6 +194,7 @@ def open_page(browser, url: str, *, viewport=(1280, 800), ignore_errors: tuple[s
 
     page.on("console", on_console)
     page.on("pageerror", lambda exc: probe.errors.append(f"pageerror: {exc}"))
+    page.on("websocket", lambda ws: probe.sockets.append(ws.url))
     page.goto(url)
     return context, page, probe
 

@@ -96,8 +96,13 @@ def test_output_rate_decimates_to_the_configured_rate(recording, tmp_path):
 
 
 def test_thesis_configuration_runs(recording):
-    result = replay(RecordingSource(recording), load_config("config/thesis.toml").pipeline)
-    assert len(result.poses) > 1000
+    # Its first 4 s (the thesis matching is several times slower than ours): every IMU
+    # sample after the start-up gives a pose.
+    source = RecordingSource(recording)
+    first = [s for s in source if s.t < 4.0]
+    result = replay(InMemorySource(source.rig, first), load_config("config/thesis.toml").pipeline)
+    assert len(result.poses) > 300
+    assert np.all(np.diff([p.t for p in result.poses]) > 0)
 
 
 @pytest.mark.parametrize(
