@@ -122,19 +122,22 @@ class AxisTracker:
         Row and column are scaled together: correlations and positive definiteness stay."""
         if not unmeasured or float(t) - self._last_any > self._after_s:
             return covariance
-        sigma = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
-        scale = np.ones(6)
-        widened = covariance
+        # Plain floats, and a copy only when an axis is raised: this runs on every output.
+        widened = None
         for a in unmeasured:
             floor = self._floors[a]
-            if sigma[a] >= floor:
+            variance = float(covariance[a, a])
+            if variance >= floor * floor:
                 continue
-            if sigma[a] > 0.0:
-                scale[a] = floor / sigma[a]
+            if widened is None:
+                widened = covariance.copy()
+            if variance > 0.0:
+                scale = floor / math.sqrt(variance)
+                widened[a, :] *= scale  # (a, a) gets scale², the cross terms scale
+                widened[:, a] *= scale
             else:
-                widened = widened.copy()
                 widened[a, a] = floor * floor
-        return widened * np.outer(scale, scale)
+        return covariance if widened is None else widened
 
     def unmeasured(
         self, t: float, position_sigmas: Sequence[float] | None = None
