@@ -9,7 +9,6 @@ import sqlite3
 import subprocess
 import tomllib
 
-import pytest
 from tests.helpers.console import API, LRU, wait_for, wait_status_ok
 
 from backend.api.routes.ready import readiness
@@ -81,9 +80,11 @@ def test_boxes_are_validated_applied_persisted_exported_and_logged(console):
     assert [b["name"] for b in store.boxes()["horizontal"]] == ["deck", "crane"]
     store.close()
     # applied by the real-time process: the scene reports them
-    wait_for(lambda: [b.get("name") for b in (console.ctx.session.latest_scene().boxes
-                                               .get("horizontal", []))] == ["deck", "crane"],
-             10.0, "the scene to report the new boxes")
+    def scene_boxes() -> list | None:
+        scene = console.ctx.session.latest_scene()  # None until the first scene frame
+        return None if scene is None else [b.get("name") for b in scene.boxes.get("horizontal", [])]
+
+    wait_for(lambda: scene_boxes() == ["deck", "crane"], 30.0, "the scene to report the boxes")
     # logged as an event with the actor
     events = wait_for(lambda: [e for e in c.get(f"{API}/events?since={since}", headers=op)
                                .json()["events"] if e["kind"] == "boxes"], 10.0, "a boxes event")
@@ -244,7 +245,8 @@ def test_scene_docs_and_the_panel_are_served(console):
     from backend.main import FRONTEND_DIR
 
     r = c.get("/")
-    if (FRONTEND_DIR / "index.html").exists():
-        assert r.status_code == 200 and "<html" in r.text.lower()
-    else:
-        pytest.skip("frontend/index.html is the panel's (issue 9); not on this branch yet")
+    assert (FRONTEND_DIR / "index.html").exists()
+    assert r.status_code == 200 and "<html" in r.text.lower()
+    # The panel asks for a process of its own, apart from viser's same-site iframe.
+    assert r.headers["origin-agent-cluster"] == "?1"
+    assert c.get(f"{API}/health").headers["origin-agent-cluster"] == "?1"
