@@ -30,6 +30,7 @@ from fastapi.responses import HTMLResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
 from starlette.concurrency import run_in_threadpool
 
+from .api.isolation import OriginIsolationMiddleware
 from .api.main import api_router
 from .api.security import BodyLimitMiddleware, OriginCheckMiddleware
 from .api.stream import StreamHub
@@ -237,6 +238,7 @@ def create_app(settings: ConsoleSettings) -> FastAPI:
     app.include_router(api_router)
     app.add_middleware(OriginCheckMiddleware, allowed_origins=cfg.auth.allowed_origins)
     app.add_middleware(BodyLimitMiddleware, max_bytes=cfg.max_body_bytes)
+    app.add_middleware(OriginIsolationMiddleware)
     if FRONTEND_DIR.is_dir():
         app.mount("/", StaticFiles(directory=FRONTEND_DIR, html=True), name="frontend")
     return app

@@ -1,13 +1,16 @@
 """Frame time of the operator page in headless chromium with the 100 Hz stream (issue 9).
 
     .venv/bin/python scripts/bench_browser.py [--seconds 10] [--bar-ms 50]
-        [--pages scene,no-scene,peer]
+        [--pages scene,scene-shared,no-scene,peer]
 
 Starts one console on the simulator (127.0.0.1) and, one after the other in the same
 chromium, opens each page of ``--pages``: ``scene`` the page as an operator gets it (3-D view,
 the default night palette), ``scene-day`` the same in the day palette (no dimming filter on
 the 3-D view), ``scene-fixed`` with the 3-D view's resolution fixed at a pixel ratio of 1
-(instead of viser's adaptive one), ``no-scene`` without the 3-D view (``?scene=0``), ``peer``
+(instead of viser's adaptive one), ``scene-shared`` the operator's page in a chromium that
+ignores the panel's ``Origin-Agent-Cluster`` header (``--disable-features=OriginIsolationHeader``:
+the panel and the 3-D view then share one renderer process and its main thread, as before the
+header), ``no-scene`` without the 3-D view (``?scene=0``), ``peer``
 an empty page with only a rAF loop (what this chromium does on this machine at all). For each
 it lets the page settle, records ``requestAnimationFrame`` intervals for ``--seconds`` and
 prints p50/p95/p99, the stream frames received and the strip-chart redraws, beside the bar
@@ -31,6 +34,9 @@ from playwright.sync_api import sync_playwright
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from console_browser import CHROMIUM, CHROMIUM_ARGS, console_process  # noqa: E402
 
+SHARED_PROCESS_ARG = "--disable-features=OriginIsolationHeader"
+"""Chromium then keeps the panel and its same-site 3-D view in one renderer process."""
+
 PEER_PAGE = """<!doctype html><html><body><script>
 window.__lruFrameTimes = []; let last = null;
 function f(now) { if (last !== null) window.__lruFrameTimes.push(now - last); last = now;
@@ -40,6 +46,7 @@ requestAnimationFrame(f);
 
 PAGES = {
     "scene": ("/", "night"),
+    "scene-shared": ("/", "night"),
     "scene-day": ("/", "day"),
     "scene-fixed": ("/?scene_dpr=1", "night"),
     "no-scene": ("/?scene=0", "night"),
@@ -80,7 +87,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seconds", type=float, default=10.0)
     ap.add_argument("--bar-ms", type=float, default=50.0, help="p95 frame-time bar, ms")
-    ap.add_argument("--pages", default="scene,no-scene,peer",
+    ap.add_argument("--pages", default="scene,scene-shared,no-scene,peer",
                     help=f"comma-separated, measured in this order: {', '.join(PAGES)}")
     ap.add_argument("--no-scene", action="store_true", help="same as --pages no-scene,peer")
     ap.add_argument("--size", default="1280x800")
@@ -93,11 +100,18 @@ def main() -> int:
     results = []
     with tempfile.TemporaryDirectory(prefix="lru-bench-browser-") as tmp, sync_playwright() as p:
         with console_process(Path(tmp), ["--simulate", "default"]) as (url, _token):
-            browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+            browsers = {}
             try:
-                results = [measure(browser, url, k, args.seconds, size) for k in pages]
+                for kind in pages:
+                    shared = kind.endswith("-shared")
+                    if shared not in browsers:
+                        extra = [SHARED_PROCESS_ARG] if shared else []
+                        browsers[shared] = p.chromium.launch(executable_path=CHROMIUM,
+                                                             args=CHROMIUM_ARGS + extra)
+                    results.append(measure(browsers[shared], url, kind, args.seconds, size))
             finally:
-                browser.close()
+                for browser in browsers.values():
+                    browser.close()
     peer = next((r for r in results if r["page"] == "peer"), None)
     print(f"{size[0]}x{size[1]}, {args.seconds:g} s per page, on {os.cpu_count()} cores")
     for r in results:

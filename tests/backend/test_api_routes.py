@@ -82,7 +82,9 @@ def test_boxes_are_validated_applied_persisted_exported_and_logged(console):
     # applied by the real-time process: the scene reports them
     def scene_boxes() -> list | None:
         scene = console.ctx.session.latest_scene()  # None until the first scene frame
-        return None if scene is None else [b.get("name") for b in scene.boxes.get("horizontal", [])]
+        if scene is None:
+            return None
+        return [b.get("name") for b in scene.boxes.get("horizontal", [])]
 
     wait_for(lambda: scene_boxes() == ["deck", "crane"], 30.0, "the scene to report the boxes")
     # logged as an event with the actor

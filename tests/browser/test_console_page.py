@@ -162,6 +162,21 @@ class TestSceneView:
         assert wait_until(rendered, 30.0, 0.5), f"the 3-D view stayed blank (pixel std {spread})"
         probe.check()
 
+    def test_frame_time_is_measured(self, scene_page):
+        """Issue 9 test 9: rAF frame times of the page with its 3-D view and the 100 Hz
+        stream, printed (the 50 ms bar is scripts/bench_browser.py's, not asserted here)."""
+        page, probe = scene_page
+        page.evaluate("window.__lruFrameTimes.length = 0")
+        frames0 = page.evaluate("window.__lru.stream.frames")
+        time.sleep(3.0)
+        ft = np.array(page.evaluate("window.__lruFrameTimes"), dtype=float)
+        frames = page.evaluate("window.__lru.stream.frames") - frames0
+        assert ft.size >= 2 and frames > 0  # measured, whatever the figure
+        print(f"\nrAF frame time with the 3-D view over 3 s: p50 {np.percentile(ft, 50):.1f} ms, "
+              f"p95 {np.percentile(ft, 95):.1f} ms, {ft.size} frames; {frames} stream frames",
+              file=sys.stderr)
+        probe.check()
+
     def test_scene_frame_has_no_share_button_nor_software_webgl_notice(self, scene_page):
         """The share button is off (an offline LAN), and viser's "Software WebGL rendering
         detected" notice (it never closes, and covered a third of the view) is removed, while
@@ -400,22 +415,6 @@ def test_palette_switch_changes_luminance_and_survives_reload(page_of):
     page.reload()
     assert palette.input_value() == "dusk"
     assert night < bg() < day
-    probe.check()
-
-
-def test_frame_time_is_measured(page_of):
-    """Issue 9 test 9: rAF frame times with the 100 Hz stream, printed (the 50 ms bar is
-    scripts/bench_browser.py's, not asserted here)."""
-    page, probe = page_of()
-    wait_live(page)
-    page.evaluate("window.__lruFrameTimes.length = 0")
-    time.sleep(3.0)
-    ft = np.array(page.evaluate("window.__lruFrameTimes"), dtype=float)
-    frames = page.evaluate("window.__lru.stream.frames")
-    assert ft.size >= 2 and frames > 0  # measured, whatever the figure
-    print(f"\nrAF frame time over 3 s: p50 {np.percentile(ft, 50):.1f} ms, "
-          f"p95 {np.percentile(ft, 95):.1f} ms, {ft.size} frames; {frames} stream frames",
-          file=sys.stderr)
     probe.check()
 
 
