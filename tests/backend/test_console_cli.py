@@ -37,7 +37,8 @@ def test_token_add_list_revoke(tmp_path):
     store.close()
     listed = _lru("console", "--config", str(config_path), "token", "list")
     assert "gangway" in listed.stdout and "control" in listed.stdout
-    assert token.rsplit("_", 1)[-1] not in listed.stdout
+    secret = token.removeprefix("lru_")  # url-safe base64: it may hold "_" itself
+    assert secret not in listed.stdout
     again = _lru("console", "token", "add", "gangway", "--role", "viewer",
                  "--config", str(config_path))
     assert again.returncode == 2 and "exists already" in again.stderr
