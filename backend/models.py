@@ -55,6 +55,10 @@ class StreamStats(BaseModel):
     frames_dropped: int = Field(description="Frames a slow client skipped (latest-only slot).")
     latency_p50_ms: float | None = Field(description="Sensor arrival → frame sent, recent.")
     latency_p99_ms: float | None = None
+    web_latency_p50_ms: float | None = Field(
+        None, description="Telegram sent by the real-time process → frame sent: the web "
+        "path's share of the latency, recent.")
+    web_latency_p99_ms: float | None = None
 
 
 class ProcessPriority(_Response):

@@ -450,6 +450,9 @@ port = {receiver.port}
     stream = status.get("stream", {})
     print(f"   stream, arrival -> sent    : p50 {stream.get('latency_p50_ms') or float('nan'):.3f}"
           f" ms  p99 {stream.get('latency_p99_ms') or float('nan'):.3f} ms (console, recent)")
+    print(f"   stream, telegram -> sent   : p50 {stream.get('web_latency_p50_ms') or float('nan'):.3f}"
+          f" ms  p99 {stream.get('web_latency_p99_ms') or float('nan'):.3f} ms (the web path's"
+          " share)")
     print(f"   stream, arrival -> received: {percentiles(load['latencies'])}")
     print(f"   stream frames per client   : {sorted(load['counts'])}, disconnects "
           f"{load['disconnects']} (connect failures {load['connect_failures']}), dropped by "

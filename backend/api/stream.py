@@ -70,12 +70,15 @@ def _clean(value: Any) -> Any:
 class Frame:
     """One message for every subscribed client; encoded once, on first use."""
 
-    __slots__ = ("channel", "payload", "t_arrival", "_text")
+    __slots__ = ("channel", "payload", "t_arrival", "t_telegram", "_text")
 
-    def __init__(self, channel: str, payload: dict[str, Any], t_arrival: float | None = None):
+    def __init__(self, channel: str, payload: dict[str, Any], t_arrival: float | None = None,
+                 t_telegram: float | None = None):
         self.channel = channel
         self.payload = payload
         self.t_arrival = t_arrival
+        self.t_telegram = t_telegram
+        """When the real-time process sent this output's telegram (monotonic, s)."""
         self._text: str | None = None
 
     def text(self) -> str:
@@ -175,7 +178,10 @@ class StreamClient:
                     self._sending = False
                 self.sent += 1
                 if frame.t_arrival is not None:
-                    self.hub.latencies.append(time.monotonic() - frame.t_arrival)
+                    now = time.monotonic()
+                    self.hub.latencies.append(now - frame.t_arrival)
+                    if frame.t_telegram is not None:
+                        self.hub.web_latencies.append(now - frame.t_telegram)
 
 
 class StreamHub:
@@ -188,6 +194,9 @@ class StreamHub:
         self._status = status
         self.clients: set[StreamClient] = set()
         self.latencies: deque[float] = deque(maxlen=_LATENCY_WINDOW)
+        """Sensor arrival → frame sent, s."""
+        self.web_latencies: deque[float] = deque(maxlen=_LATENCY_WINDOW)
+        """Telegram sent (real-time process) → frame sent: the web path's share, s."""
         self.frames_sent_closed = 0
         self.frames_dropped_closed = 0
         self._loop: asyncio.AbstractEventLoop | None = None
@@ -221,7 +230,8 @@ class StreamHub:
             return
         if kind == "output":
             # Encoded here, once for every client and off the event loop.
-            frame = Frame("pose", payload, payload.get("t_arrival_monotonic"))
+            frame = Frame("pose", payload, payload.get("t_arrival_monotonic"),
+                          payload.get("t_sent_monotonic"))
             frame.text()
             kind, payload = "frames", [frame]
         self._hand_over(loop, kind, payload)
@@ -321,12 +331,22 @@ class StreamHub:
             self.frames_dropped_closed += client.dropped
 
     def stats(self) -> dict[str, Any]:
-        lat = np.asarray(self.latencies, dtype=float)
-        p50, p99 = (np.percentile(lat, [50, 99]) * 1e3).tolist() if lat.size else (None, None)
+        p50, p99 = _percentiles_ms(self.latencies)
+        web_p50, web_p99 = _percentiles_ms(self.web_latencies)
         return {
             "clients": len(self.clients),
             "frames_sent": self.frames_sent_closed + sum(c.sent for c in self.clients),
             "frames_dropped": self.frames_dropped_closed + sum(c.dropped for c in self.clients),
             "latency_p50_ms": p50,
             "latency_p99_ms": p99,
+            "web_latency_p50_ms": web_p50,
+            "web_latency_p99_ms": web_p99,
         }
+
+
+def _percentiles_ms(seconds: deque[float]) -> tuple[float | None, float | None]:
+    values = np.asarray(seconds, dtype=float)
+    if not values.size:
+        return None, None
+    p50, p99 = np.percentile(values, [50, 99]) * 1e3
+    return float(p50), float(p99)

@@ -39,6 +39,11 @@ def test_stream_sends_state_frames_by_channel_and_rate(server):
     seqs = [f["seq"] for f in frames]
     assert seqs == sorted(seqs) and len(set(seqs)) == len(seqs)
     assert {"x", "roll_deg", "covariance", "output_enabled"} <= set(frames[-1])
+    # The latency of the frames sent, and the web path's share of it (from the telegram).
+    stats = srv.status()["stream"]
+    assert stats["latency_p50_ms"] > 0 and stats["web_latency_p50_ms"] > 0
+    assert stats["web_latency_p50_ms"] <= stats["latency_p50_ms"]
+    assert stats["web_latency_p99_ms"] <= stats["latency_p99_ms"] + 1e-6
 
     with connect(srv.ws_url + "?rate_hz=5") as ws:
         slow = _frames(ws, 2.0)
