@@ -356,6 +356,10 @@ def main() -> int:
                    help="console.realtime_fifo_priority for the console (default: off)")
     p.add_argument("--rounds", type=int, default=2,
                    help="paired rounds of `lru run` alone and the console (alternating order)")
+    p.add_argument("--poll-hz", type=float, default=20.0,
+                   help="REST poller rate of the load, req/s (0: no poller; for A/B)")
+    p.add_argument("--no-viser", action="store_true",
+                   help="no viser client in the load (for A/B)")
     args = p.parse_args()
 
     from lru_core.config import load_config
@@ -401,7 +405,8 @@ port = {receiver.port}
             return None
         port = con.get("/scene").get("viser_port")
         time.sleep(args.warmup)
-        got = run_load(con.url, port, 5, 20.0, args.duration, scanners).get()
+        got = run_load(con.url, None if args.no_viser else port, 5, args.poll_hz,
+                       args.duration, scanners).get()
         got.update(t_from=got["t_go"], t_to=got["t_end"], status=con.get("/status"),
                    first=up, viser_port=port,
                    scan=np.asarray(got["scan_latencies"], dtype=float))
@@ -438,9 +443,11 @@ port = {receiver.port}
     viser_port = console.get("/scene").get("viser_port")
     load = rounds[-1][1]
     status = load["status"]
-    print("1. lru run alone and 2. lru console with 5 stream clients, REST poller 20 req/s, "
-          + (f"1 viser client ({load['viser_messages']} scene messages)" if viser_port else
-             "no viser client") + f"; {args.rounds} rounds, alternating order")
+    print(f"1. lru run alone and 2. lru console with 5 stream clients, REST poller "
+          f"{args.poll_hz:g} req/s, "
+          + (f"1 viser client ({load['viser_messages']} scene messages)"
+             if viser_port and not args.no_viser else "no viser client")
+          + f"; {args.rounds} rounds, alternating order")
     for k, (a, b) in enumerate(rounds):
         print(f"   round {k + 1} alone  : scan -> telegram {percentiles(a['scan'])}")
         print(f"   round {k + 1} console: scan -> telegram {percentiles(b['scan'])} "
