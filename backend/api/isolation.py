@@ -2,10 +2,11 @@
 
 The panel (this server's origin) and viser's client (the same host on another port) are one
 *site*, so a browser puts them in one renderer process, on one main thread: without a GPU,
-every WebGL frame of the 3-D view then stalls the panel's readouts and charts (rAF p95 346 ms
-instead of 16.7 ms on SwiftShader, README "Browser page frame time"). ``Origin-Agent-Cluster:
-?1`` asks for the panel's origin to be keyed by origin (port included): Chromium then gives it
-its own process, and the view renders beside it instead of in its frames.
+every WebGL frame of the 3-D view then stalls the panel's readouts and charts. On SwiftShader
+the panel's rAF p95 was 4230 ms that way and is 16.8 ms with this header (README, "Browser page
+frame time"). ``Origin-Agent-Cluster: ?1`` asks for the panel's agent cluster to be keyed by
+origin (port included): Chromium then gives the panel its own process, and the view's WebGL
+work no longer runs on the panel's main thread.
 """
 
 from __future__ import annotations
