@@ -8,9 +8,8 @@ into a recording and replayed by a real console (``lru console --replay``): the 
 paused while the page, viser's WebGL view and the click are made ready (on a loaded 2-core
 machine that alone can take minutes), then sought back to 15 s before the drift and played
 at twice real time, so the drift always comes after the point is set, however slow the
-machine. The seek resets the
-reference and drops the output gate, as on the vessel; the control role enables it again
-once the pose is OK.
+machine. The seek resets the reference and drops the output gate, as on the vessel; the
+control role enables it again once the pose is OK.
 """
 
 from __future__ import annotations
@@ -124,7 +123,7 @@ def test_click_landing_point_then_drift_goes_possible_marginal_not_possible(
         call_api(f"{api}/replay", console.token, {"action": "play", "speed": SPEED}, "POST")
         assert wait_until(lambda: not call_api(f"{api}/status").get("output_enabled"), 60.0, 0.2)
         assert _gate_on(api, console.control_token), "no OK pose after the seek"
-        step("replay from the start, pose OK, gate on again")
+        step(f"replay from {SEEK_S:g} s at {SPEED:g}x, pose OK, gate on again")
 
         def history():
             return page.evaluate("() => window.__lru.landing.history")
