@@ -179,9 +179,9 @@ class StreamClient:
                 self.sent += 1
                 if frame.t_arrival is not None:
                     now = time.monotonic()
-                    self.hub.latencies.append(now - frame.t_arrival)
+                    self.hub.latencies.add(now - frame.t_arrival)
                     if frame.t_telegram is not None:
-                        self.hub.web_latencies.append(now - frame.t_telegram)
+                        self.hub.web_latencies.add(now - frame.t_telegram)
 
 
 class StreamHub:
@@ -193,9 +193,9 @@ class StreamHub:
         self.status_period_s = 1.0 / status_rate_hz
         self._status = status
         self.clients: set[StreamClient] = set()
-        self.latencies: deque[float] = deque(maxlen=_LATENCY_WINDOW)
+        self.latencies = LatencyWindow(_LATENCY_WINDOW)
         """Sensor arrival → frame sent, s."""
-        self.web_latencies: deque[float] = deque(maxlen=_LATENCY_WINDOW)
+        self.web_latencies = LatencyWindow(_LATENCY_WINDOW)
         """Telegram sent (real-time process) → frame sent: the web path's share, s."""
         self.frames_sent_closed = 0
         self.frames_dropped_closed = 0
@@ -331,8 +331,8 @@ class StreamHub:
             self.frames_dropped_closed += client.dropped
 
     def stats(self) -> dict[str, Any]:
-        p50, p99 = _percentiles_ms(self.latencies)
-        web_p50, web_p99 = _percentiles_ms(self.web_latencies)
+        p50, p99 = self.latencies.percentiles_ms()
+        web_p50, web_p99 = self.web_latencies.percentiles_ms()
         return {
             "clients": len(self.clients),
             "frames_sent": self.frames_sent_closed + sum(c.sent for c in self.clients),
@@ -344,9 +344,26 @@ class StreamHub:
         }
 
 
-def _percentiles_ms(seconds: deque[float]) -> tuple[float | None, float | None]:
-    values = np.asarray(seconds, dtype=float)
-    if not values.size:
-        return None, None
-    p50, p99 = np.percentile(values, [50, 99]) * 1e3
-    return float(p50), float(p99)
+class LatencyWindow:
+    """The last ``size`` latencies in a preallocated array (a ring).
+
+    ``/status`` asks for their percentiles on every poll, from a thread that holds the GIL
+    while it runs: converting a deque of 20,000 floats first took longer than the
+    percentiles, and the event loop sending the stream waited for both."""
+
+    def __init__(self, size: int) -> None:
+        self._values = np.zeros(size)
+        self._next = 0
+        self._count = 0
+
+    def add(self, seconds: float) -> None:
+        self._values[self._next] = seconds
+        self._next = (self._next + 1) % self._values.size
+        self._count = min(self._count + 1, self._values.size)
+
+    def percentiles_ms(self) -> tuple[float | None, float | None]:
+        """p50 and p99 in ms (None before the first value)."""
+        if not self._count:
+            return None, None
+        p50, p99 = np.percentile(self._values[:self._count], [50, 99]) * 1e3
+        return float(p50), float(p99)

@@ -7,7 +7,9 @@ from __future__ import annotations
 import asyncio
 import json
 
-from backend.api.stream import BURST, Frame, StreamClient, StreamHub
+import numpy as np
+
+from backend.api.stream import BURST, Frame, LatencyWindow, StreamClient, StreamHub
 
 
 def _hub() -> StreamHub:
@@ -148,3 +150,17 @@ def test_an_output_is_encoded_once_off_the_loop_for_every_client():
     for k in range(3):  # the same str object went to every client
         assert texts[0][k] is texts[1][k] is texts[2][k]
     assert encoded_on == ["channel-client"] * 3  # once per frame, not on the loop
+
+
+def test_the_latency_window_keeps_only_the_newest_values():
+    window = LatencyWindow(100)
+    assert window.percentiles_ms() == (None, None)
+    for _ in range(50):
+        window.add(1.0)  # 1 s each: pushed out below
+    for k in range(100):
+        window.add(k * 1e-3)  # 0 .. 99 ms, the newest 100
+    assert np.allclose(window.percentiles_ms(), np.percentile(np.arange(100.0), [50, 99]))
+    partial = LatencyWindow(100)
+    for ms in (2.0, 4.0):
+        partial.add(ms * 1e-3)
+    assert np.isclose(partial.percentiles_ms()[0], 3.0)  # the values added, not the zeros
