@@ -21,10 +21,10 @@ process finish its slice before a woken pipeline thread gets the core. So, where
 console is the machine's real-time service, the real-time process also asks for
 ``SCHED_FIFO`` at ``console.realtime_fifo_priority`` (:func:`fifo_threads`; off by
 default, since such a thread preempts everything else on the machine), under which a woken
-sensor or pipeline thread takes a core at once. Linux keeps 5 % of every second for normal threads (``sched_rt_runtime_us``). Not
-with ``SCHED_RESET_ON_FORK``: the kernel applies it to new threads too, and the threads
-started later must inherit the policy; the process starts no child after this point (the
-emulated sensors' child, if any, is older).
+sensor or pipeline thread takes a core at once. Linux keeps 5 % of every second for normal
+threads (``sched_rt_runtime_us``). Not with ``SCHED_RESET_ON_FORK``: the kernel applies it
+to new threads too, and the threads started later must inherit the policy; the process
+starts no child after this point (the emulated sensors' child, if any, is older).
 """
 
 from __future__ import annotations

@@ -21,11 +21,12 @@ the raw scene (:func:`~.scene_frame.raw_scanner_body`: the console places the po
 L); with no console attached it builds no frame at all. Each console then has its own
 sender thread and bounded queue (:class:`~backend.core.channel.ChannelServer`). The
 process also runs ahead of the web process on the CPU (``console.realtime_nice`` and,
-when configured, live or simulated, ``SCHED_FIFO``: :mod:`.priority`). A slow or dead console loses frames; the
-live path never notices. Commands run on one command thread, each answered by an ``ack``;
-what they do to the pipeline runs on the pipeline thread between samples
-(:class:`~lru_core.live.control.LiveControl`). So does the status snapshot, 5 times a second
-(tens of µs): the runner's rates and latency windows are the pipeline thread's own.
+when configured, live or simulated, ``SCHED_FIFO``: :mod:`.priority`). A slow or dead
+console loses frames; the live path never notices. Commands run on one command thread,
+each answered by an ``ack``; what they do to the pipeline runs on the pipeline thread
+between samples (:class:`~lru_core.live.control.LiveControl`). So does the status
+snapshot, 5 times a second (tens of µs): the runner's rates and latency windows are the
+pipeline thread's own.
 """
 
 from __future__ import annotations
@@ -520,9 +521,11 @@ def main(argv: list[str] | None = None) -> int:
             # All threads so far are the live path's (sensors, recorder); the pipeline
             # thread is this one, and the publisher's and channel's threads inherit it.
             priority = renice_threads(config.console.realtime_nice)
-            if args.replay is None:  # a replay is CPU-bound: never over the web process
-                priority = fifo_threads(config.console.realtime_fifo_priority, priority)
-            if "refused" in priority.detail or "failed" in priority.detail:
+            # A replay is CPU-bound: never under SCHED_FIFO, over the web process.
+            fifo = config.console.realtime_fifo_priority if args.replay is None else None
+            priority = fifo_threads(fifo, priority)
+            if ((config.console.realtime_nice is not None and not priority.applied)
+                    or (fifo is not None and priority.fifo is None)):
                 log.warning("real-time priority: %s", priority.detail)
             publisher = Publisher(
                 session,

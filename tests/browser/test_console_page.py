@@ -172,9 +172,9 @@ class TestSceneView:
         ft = np.array(page.evaluate("window.__lruFrameTimes"), dtype=float)
         frames = page.evaluate("window.__lru.stream.frames") - frames0
         assert ft.size >= 2 and frames > 0  # measured, whatever the figure
-        print(f"\nrAF frame time with the 3-D view over 3 s: p50 {np.percentile(ft, 50):.1f} ms, "
-              f"p95 {np.percentile(ft, 95):.1f} ms, {ft.size} frames; {frames} stream frames",
-              file=sys.stderr)
+        print(f"\nrAF frame time with the 3-D view over 3 s: "
+              f"p50 {np.percentile(ft, 50):.1f} ms, p95 {np.percentile(ft, 95):.1f} ms, "
+              f"{ft.size} frames; {frames} stream frames", file=sys.stderr)
         probe.check()
 
     def test_scene_frame_has_no_share_button_nor_software_webgl_notice(self, scene_page):
