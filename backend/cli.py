@@ -93,6 +93,18 @@ def _bind(host: str, port: int, *, send_buffer_bytes: int):
     return sock
 
 
+def uvicorn_config(app, config):
+    """The web server's settings: the stream's WebSocket options come from
+    ``[console.stream]`` and ``[console]`` (see :class:`lru_core.config.console.ConsoleStreamConfig`)."""
+    import uvicorn
+
+    # A stream client sends nothing we need: its messages are bounded like request bodies.
+    return uvicorn.Config(app, log_level="warning", access_log=False, lifespan="on",
+                          ws="websockets-sansio",
+                          ws_per_message_deflate=config.console.stream.per_message_deflate,
+                          ws_max_size=config.console.max_body_bytes)
+
+
 def run(args: argparse.Namespace) -> int:
     import logging
     from pathlib import Path
@@ -149,10 +161,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"LRU console: http://{shown}:{port}/  (API v1 at /api/v1, docs at /api/docs; "
           f"source {source.kind}{' ' + str(args.simulate or args.replay or '')})",
           flush=True)
-    # A stream client sends nothing we need: its messages are bounded like request bodies.
-    server = uvicorn.Server(uvicorn.Config(app, log_level="warning", access_log=False,
-                                           lifespan="on", ws="websockets-sansio",
-                                           ws_max_size=config.console.max_body_bytes))
+    server = uvicorn.Server(uvicorn_config(app, config))
     server.run(sockets=[sock])
     return 0 if server.started else 3
 

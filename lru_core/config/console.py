@@ -88,6 +88,16 @@ class ConsoleStreamConfig(StrictModel):
             "the default, 256 KiB in effect, is under a second of poses and scans."
         ),
     )
+    per_message_deflate: bool = Field(
+        False,
+        description=(
+            "Accept the permessage-deflate extension that browsers and websockets clients "
+            "offer. Off: compressing each frame per client was most of the web process's "
+            "event-loop time at 5 clients x 100 Hz and a third of the stream's latency; a "
+            "pose frame is ~1 KB, a scene frame tens of KB at the scene rate, small for a "
+            "vessel LAN. Turn on for a slow link."
+        ),
+    )
 
 
 class ConsoleConfig(StrictModel):

@@ -10,7 +10,7 @@ from tests.helpers.console import LRU, write_config
 from backend.core.auth import verify_token
 from backend.core.state_store import StateStore
 from lru_core.cli import build_parser
-from lru_core.config import load_config
+from lru_core.config import config_from_toml, load_config
 
 
 def _lru(*args: str, timeout: float = 60.0) -> subprocess.CompletedProcess:
@@ -60,3 +60,11 @@ def test_bad_arguments_are_refused_with_a_message(tmp_path):
     bad.write_text("[console]\nport = 99999\n")
     r = _lru("console", "--config", str(bad), "--simulate", "default")
     assert r.returncode == 2 and "console.port" in r.stderr
+
+
+def test_stream_compression_is_off_unless_the_config_asks():
+    from backend.cli import uvicorn_config
+
+    assert uvicorn_config(object(), load_config(None)).ws_per_message_deflate is False
+    asked = config_from_toml("[console.stream]\nper_message_deflate = true\n")
+    assert uvicorn_config(object(), asked).ws_per_message_deflate is True

@@ -33,8 +33,9 @@ def _frames(ws, seconds: float) -> list[dict]:
 
 def test_stream_sends_state_frames_by_channel_and_rate(server):
     srv, _ = server
-    with connect(srv.ws_url) as ws:
+    with connect(srv.ws_url) as ws:  # offers permessage-deflate, as browsers do
         frames = _frames(ws, 2.0)
+        assert "Sec-WebSocket-Extensions" not in ws.response.headers  # declined: see config
     assert frames and {f["type"] for f in frames} == {"lru.state"}
     seqs = [f["seq"] for f in frames]
     assert seqs == sorted(seqs) and len(set(seqs)) == len(seqs)
