@@ -20,6 +20,7 @@ from backend.core.channel import (
     ChannelServer,
     decode_payload,
     encode_frame,
+    recv_frame,
 )
 from backend.core.supervisor import Supervisor
 
@@ -205,3 +206,27 @@ def test_supervisor_counts_a_restart_of_a_process_it_only_re_attached_to(tmp_pat
             if proc is not None and proc.poll() is None:
                 proc.kill()
                 proc.wait(5.0)
+
+
+def test_a_reader_that_falls_behind_gets_whole_frames_in_order(tmp_path) -> None:
+    # Frames of odd sizes into a socket nobody reads for a while: only whole frames are
+    # dropped, so every frame it reads once it is back decodes and the sequence only rises.
+    server = ChannelServer(tmp_path / "ch.sock", on_command=lambda reply, body: None,
+                           hello=lambda: {"protocol": 1})
+    reader = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+    reader.connect(str(tmp_path / "ch.sock"))
+    assert wait_for(lambda: server.clients == 1, 2.0)
+    n = 2 * CLIENT_QUEUE_FRAMES
+    for seq in range(n):
+        server.broadcast(encode_frame("output", {"seq": seq, "pad": "y" * (3001 + 7 * seq)}))
+    assert server.dropped() > 0
+    reader.settimeout(5.0)
+    assert recv_frame(reader)[0] == "hello"
+    seqs = []
+    while not seqs or seqs[-1] != n - 1:
+        kind, body = recv_frame(reader)
+        assert kind == "output" and len(body["pad"]) == 3001 + 7 * body["seq"]
+        seqs.append(body["seq"])
+    assert seqs == sorted(set(seqs)) and len(seqs) + server.dropped() == n
+    server.close()
+    reader.close()
