@@ -51,20 +51,25 @@ def circle_segments(arcs: NDArray[np.floating], *, n: int = 32) -> NDArray[np.fl
     """(M·n, 2, 3) line segments drawing each arc row (centre xyz, radius, normal xyz) as a
     full circle at its fitted radius."""
     arcs = np.asarray(arcs, dtype=np.float64).reshape(-1, 7)
-    out = np.zeros((arcs.shape[0] * n, 2, 3), dtype=np.float32)
+    centre, radius, normal = arcs[:, :3], arcs[:, 3:4], arcs[:, 4:7].copy()
+    length = np.linalg.norm(normal, axis=1, keepdims=True)
+    normal = np.divide(normal, length, out=np.tile([0.0, 0.0, 1.0], (len(arcs), 1)),
+                       where=length > 0)
+    # Any vector off the normal spans the circle's plane with it; x unless nearly parallel.
+    helper = np.zeros_like(normal)
+    helper[np.abs(normal[:, 0]) < 0.9, 0] = 1.0
+    helper[np.abs(normal[:, 0]) >= 0.9, 1] = 1.0
+    u = np.cross(normal, helper)
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    v = np.cross(normal, u)
     ang = np.linspace(0.0, 2.0 * math.pi, n + 1)
-    for k, row in enumerate(arcs):
-        c, r, normal = row[:3], row[3], row[4:7]
-        nn = np.linalg.norm(normal)
-        normal = normal / nn if nn > 0 else np.array([0.0, 0.0, 1.0])
-        helper = np.array([1.0, 0.0, 0.0]) if abs(normal[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-        u = np.cross(normal, helper)
-        u /= np.linalg.norm(u)
-        v = np.cross(normal, u)
-        ring = c + r * (np.cos(ang)[:, None] * u + np.sin(ang)[:, None] * v)
-        out[k * n:(k + 1) * n, 0] = ring[:-1]
-        out[k * n:(k + 1) * n, 1] = ring[1:]
-    return out
+    ring = (centre[:, None, :] + radius[:, None, :]
+            * (np.cos(ang)[None, :, None] * u[:, None, :]
+               + np.sin(ang)[None, :, None] * v[:, None, :]))  # (M, n+1, 3)
+    out = np.empty((len(arcs), n, 2, 3), dtype=np.float32)
+    out[:, :, 0] = ring[:, :-1]
+    out[:, :, 1] = ring[:, 1:]
+    return out.reshape(-1, 2, 3)
 
 
 def wxyz_from_rpy(roll: float, pitch: float, yaw: float) -> NDArray[np.float64]:
