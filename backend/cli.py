@@ -98,9 +98,11 @@ def uvicorn_config(app, config):
     ``[console.stream]`` and ``[console]`` (see :class:`lru_core.config.console.ConsoleStreamConfig`)."""
     import uvicorn
 
-    # A stream client sends nothing we need: its messages are bounded like request bodies.
+    # uvloop and httptools (uvicorn's own fast paths): with them the stream's p99 at 50
+    # clients fell from ~55 to ~15 ms (scripts/bench_console.py, README). A stream client
+    # sends nothing we need: its messages are bounded like request bodies.
     return uvicorn.Config(app, log_level="warning", access_log=False, lifespan="on",
-                          ws="websockets-sansio",
+                          loop="uvloop", http="httptools", ws="websockets-sansio",
                           ws_per_message_deflate=config.console.stream.per_message_deflate,
                           ws_max_size=config.console.max_body_bytes)
 
