@@ -24,9 +24,7 @@ segments and arcs in L, m, and the landmark map), both at the scene rate,
 from __future__ import annotations
 
 import asyncio
-import json
 import logging
-import math
 import threading
 import time
 from collections import deque
@@ -35,6 +33,7 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+import orjson
 
 log = logging.getLogger(__name__)
 
@@ -48,23 +47,15 @@ _QUEUED = frozenset({"pose", "events"})
 _SEND_ORDER = ("status", "events", "landing", "pose", "detections", "scans")
 
 
+_ORJSON_OPTIONS = orjson.OPT_SERIALIZE_NUMPY | orjson.OPT_NON_STR_KEYS
+
+
 def _json_default(value: Any) -> Any:
-    if isinstance(value, np.ndarray):
+    if isinstance(value, np.ndarray):  # one orjson takes no view of: not contiguous, f16...
         return value.tolist()
     if isinstance(value, np.generic):
         return value.item()
     raise TypeError(f"{type(value).__name__} is not JSON serialisable")
-
-
-def _clean(value: Any) -> Any:
-    """Non-finite floats become null, as in the JSON telegram."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {k: _clean(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_clean(v) for v in value]
-    return value
 
 
 class Frame:
@@ -82,13 +73,12 @@ class Frame:
         self._text: str | None = None
 
     def text(self) -> str:
+        """Compact JSON; non-finite floats become null, as in the JSON telegram. orjson:
+        the stream encodes 100 poses a second and scene frames of thousands of integers
+        while holding the GIL the sending loop needs, ~10x less of it than ``json``."""
         if self._text is None:
-            try:
-                self._text = json.dumps(self.payload, separators=(",", ":"), allow_nan=False,
-                                        default=_json_default)
-            except ValueError:
-                self._text = json.dumps(_clean(self.payload), separators=(",", ":"),
-                                        default=_json_default)
+            self._text = orjson.dumps(self.payload, default=_json_default,
+                                      option=_ORJSON_OPTIONS).decode()
         return self._text
 
 

@@ -164,3 +164,16 @@ def test_the_latency_window_keeps_only_the_newest_values():
     for ms in (2.0, 4.0):
         partial.add(ms * 1e-3)
     assert np.isclose(partial.percentiles_ms()[0], 3.0)  # the values added, not the zeros
+
+
+def test_frames_are_compact_json_with_null_for_non_finite_numbers():
+    points = np.arange(12, dtype=np.int32).reshape(4, 3)
+    payload = {"type": "lru.scans", "x": float("nan"), "y": float("inf"), "z": np.float64(1.5),
+               "n": np.int64(7), "points_l_mm": points, "every_other": points[:, ::2],
+               "class": np.array([0, 1, 2], np.uint8), "nested": [{"v": float("-inf")}]}
+    text = Frame("scans", payload).text()
+    assert " " not in text
+    assert json.loads(text) == {
+        "type": "lru.scans", "x": None, "y": None, "z": 1.5, "n": 7,
+        "points_l_mm": points.tolist(), "every_other": points[:, ::2].tolist(),
+        "class": [0, 1, 2], "nested": [{"v": None}]}
