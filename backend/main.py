@@ -141,7 +141,8 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
     previous_switch_interval = sys.getswitchinterval()
     sys.setswitchinterval(settings.config.console.gil_switch_interval_s)
     ctx.session = ConsoleSession(settings.config, source=settings.source,
-                                 config_path=settings.config_path)
+                                 config_path=settings.config_path,
+                                 loop=asyncio.get_running_loop())
     ctx.events.session = ctx.session
     await run_in_threadpool(ctx.session.start)
     hub = StreamHub(max_clients=settings.config.console.stream.max_clients,

@@ -1,16 +1,17 @@
 """WebSocket fan-out of ``/api/v1/stream``: one latest-only slot per client and channel.
 
-The session calls :meth:`StreamHub.on_channel` on its channel reader thread for every output
-(100 Hz), status, scene frame and event. That thread must not wait for anything, so it only
-hands the payload to the event loop: a queue, and one ``call_soon_threadsafe`` per run of
-payloads the loop has not taken yet (not per payload, not per client). There each client's slot for that channel is overwritten and the client's sender
-task woken. A client that reads slowly is still awaiting its previous ``send`` when newer
+The session calls :meth:`StreamHub.on_channel` for every output (100 Hz), status, scene
+frame and event, on the event loop that sends the stream: the console's session reads the
+channel there. Payloads from other threads (scene frames encoded by a worker, events) are
+handed to the loop: a queue, and one ``call_soon_threadsafe`` per run of payloads it has not
+taken yet (not per payload, not per client). On the loop each client's slot for that
+channel is overwritten and the client's sender task woken. A client that reads slowly is still awaiting its previous ``send`` when newer
 frames arrive; they replace each other in its slot (counted as dropped), so it gets the
 latest frame next and never holds up anyone else. The real-time process never sees any of it.
 
-A frame is encoded to JSON once and the same text goes to every client: pose frames on the
-channel reader thread as they arrive, scene frames (thousands of points) in a worker
-thread, both off the event loop; other frames by the first client that sends them.
+A frame is encoded to JSON once and the same text goes to every client: pose frames as they
+arrive, scene frames (thousands of points) in a worker thread, off the event loop; other
+frames by the first client that sends them.
 
 Frames (``type``): ``lru.state`` (channel ``pose``, the JSON telegram's object plus
 ``output_enabled`` and ``t_arrival_monotonic``), ``lru.status`` (``status``),
@@ -190,6 +191,7 @@ class StreamHub:
         self.frames_sent_closed = 0
         self.frames_dropped_closed = 0
         self._loop: asyncio.AbstractEventLoop | None = None
+        self._loop_thread: int | None = None
         self._status_task: asyncio.Task | None = None
         self._scene_worker = ThreadPoolExecutor(1, thread_name_prefix="stream-scene")
         self._scene_busy = threading.Lock()
@@ -199,7 +201,9 @@ class StreamHub:
 
     # lifecycle ----------------------------------------------------------------------------
     def start(self, loop: asyncio.AbstractEventLoop) -> None:
+        """Called on ``loop``'s thread."""
         self._loop = loop
+        self._loop_thread = threading.get_ident()
         self._status_task = loop.create_task(self._status_loop())
 
     async def stop(self) -> None:
@@ -211,7 +215,8 @@ class StreamHub:
 
     # feeding (any thread) ------------------------------------------------------------------
     def on_channel(self, kind: str, payload: Any) -> None:
-        """Session listener (channel reader thread): hand over to the loop, nothing else."""
+        """Session listener (the channel's thread: the loop, or a reader thread): publish,
+        waiting for nothing."""
         loop = self._loop
         if loop is None or not self.clients:
             return
@@ -219,7 +224,7 @@ class StreamHub:
             self._encode_scene_later(payload)
             return
         if kind == "output":
-            # Encoded here, once for every client and off the event loop.
+            # Encoded here, once for every client.
             frame = Frame("pose", payload, payload.get("t_arrival_monotonic"),
                           payload.get("t_sent_monotonic"))
             frame.text()
@@ -227,8 +232,12 @@ class StreamHub:
         self._hand_over(loop, kind, payload)
 
     def _hand_over(self, loop: asyncio.AbstractEventLoop, kind: str, payload: Any) -> None:
-        """Queue for the loop; only the first of a run of payloads wakes it (a busy loop
-        takes a burst in one callback instead of one self-pipe wake-up per frame)."""
+        """Publish now when called on the loop (the session reads the channel there);
+        from another thread, queue for the loop: only the first of a run of payloads wakes
+        it (a busy loop takes a burst in one callback, not one wake-up per frame)."""
+        if threading.get_ident() == self._loop_thread:
+            self._publish(kind, payload)
+            return
         with self._handoff_lock:
             self._handoff.append((kind, payload))
             if self._handoff_pending:

@@ -23,6 +23,7 @@ dropped; neither delays the others or the caller.
 
 from __future__ import annotations
 
+import asyncio
 import collections
 import json
 import logging
@@ -41,6 +42,8 @@ log = logging.getLogger(__name__)
 PROTOCOL_VERSION = 1
 MAX_FRAME_BYTES = 64 * 1024 * 1024
 """Largest frame accepted, bytes (a scene frame of two 1141-beam scans is ~40 kB)."""
+RECV_BYTES = 256 * 1024
+"""Bytes the event-loop reader takes per wake-up (several outputs, or most of a scene)."""
 CLIENT_QUEUE_FRAMES = 512
 """Frames waiting per client before the oldest are dropped (~5 s of outputs)."""
 _LEN = struct.Struct(">I")
@@ -137,6 +140,24 @@ def recv_frame(sock: socket.socket) -> tuple[str, Any] | None:
     if payload is None:
         return None
     return decode_payload(payload)
+
+
+def take_frames(buffer: bytearray) -> list[bytes]:
+    """The payloads of the complete frames at the start of ``buffer``, removed from it; a
+    frame still arriving stays. Raises :class:`ChannelError` for a length out of bounds."""
+    payloads: list[bytes] = []
+    start = 0
+    while len(buffer) - start >= _LEN.size:
+        (length,) = _LEN.unpack_from(buffer, start)
+        if not _LEN.size <= length <= MAX_FRAME_BYTES:
+            raise ChannelError(f"frame length {length} is out of bounds")
+        end = start + _LEN.size + length
+        if end > len(buffer):
+            break
+        payloads.append(bytes(buffer[start + _LEN.size:end]))
+        start = end
+    del buffer[:start]
+    return payloads
 
 
 def _recv_exactly(sock: socket.socket, n: int) -> bytes | None:
@@ -330,10 +351,21 @@ class ChannelServer:
 
 
 class ChannelClient:
-    """A connection to the real-time process: a reader thread hands every frame to
-    ``on_frame(kind, body)``; ``on_close()`` is called once when the connection ends
-    (the peer died or closed it), within the time the kernel takes to close a dead
-    process's sockets."""
+    """A connection to the real-time process: every frame goes to ``on_frame(kind, body)``;
+    ``on_close()`` is called once when the connection ends (the peer died or closed it),
+    within the time the kernel takes to close a dead process's sockets.
+
+    Args:
+        path: The real-time process's socket.
+        on_frame: Called for each frame: on a reader thread of its own, or with ``loop`` on
+            that event loop's thread.
+        on_close: Called once when the connection has ended (the same thread).
+        connect_timeout_s: How long connecting may take.
+        loop: Read on this running event loop instead of a thread. The console reads the
+            outputs on the loop that sends the stream: one thread wakes per output and
+            takes the GIL once, where a reader thread handing over to the loop made two,
+            each queued behind whatever else holds the GIL. ``on_frame`` must not block.
+    """
 
     def __init__(
         self,
@@ -342,6 +374,7 @@ class ChannelClient:
         on_frame: Callable[[str, Any], None],
         on_close: Callable[[], None],
         connect_timeout_s: float = 1.0,
+        loop: asyncio.AbstractEventLoop | None = None,
     ) -> None:
         self.path = Path(path)
         self.on_frame = on_frame
@@ -353,12 +386,20 @@ class ChannelClient:
         except OSError:
             self._sock.close()
             raise
-        self._sock.settimeout(None)
+        self._sock.settimeout(None)  # blocking sends; the loop reads with MSG_DONTWAIT
         self._send_lock = threading.Lock()
         self._closed = False
-        self._thread = threading.Thread(target=self._read_loop, name="channel-client",
-                                        daemon=True)
-        self._thread.start()
+        self._loop = loop
+        self._ended = threading.Event()
+        self._buffer = bytearray()
+        self._thread: threading.Thread | None = None
+        if loop is None:
+            self._thread = threading.Thread(target=self._read_loop, name="channel-client",
+                                            daemon=True)
+            self._thread.start()
+        else:
+            self._fd = self._sock.fileno()
+            loop.call_soon_threadsafe(loop.add_reader, self._fd, self._on_readable)
 
     def send(self, kind: str, body: Any) -> None:
         frame = encode_frame(kind, body)
@@ -371,22 +412,72 @@ class ChannelClient:
             self._sock.shutdown(socket.SHUT_RDWR)
         except OSError:
             pass
-        self._sock.close()
-        if self._thread is not threading.current_thread():
-            self._thread.join(2.0)
+        if self._loop is None:
+            self._sock.close()
+            if self._thread is not threading.current_thread():
+                self._thread.join(2.0)
+            return
+        # The loop sees the end of the stream, stops reading and closes the socket; only
+        # its thread touches the registration. A loop that no longer runs cannot.
+        if not self._on_loop_thread() and not self._ended.wait(2.0):
+            try:
+                self._loop.call_soon_threadsafe(self._loop.remove_reader, self._fd)
+            except RuntimeError:  # the loop is closed
+                pass
+            self._sock.close()
 
+    # -- reading on a thread -------------------------------------------------------------------
     def _read_loop(self) -> None:
         try:
             while True:
                 frame = recv_frame(self._sock)
                 if frame is None:
                     return
-                try:
-                    self.on_frame(*frame)
-                except Exception:  # noqa: BLE001 - a listener bug must not cut the link
-                    log.exception("channel frame handler failed on %s", frame[0])
+                self._deliver(*frame)
         except (OSError, ChannelError) as err:
             if not self._closed:
                 log.warning("channel: %s", err)
         finally:
             self.on_close()
+
+    # -- reading on the event loop ---------------------------------------------------------------
+    def _on_loop_thread(self) -> bool:
+        try:
+            return asyncio.get_running_loop() is self._loop
+        except RuntimeError:
+            return False
+
+    def _on_readable(self) -> None:
+        try:
+            data = self._sock.recv(RECV_BYTES, socket.MSG_DONTWAIT)
+        except (BlockingIOError, InterruptedError):
+            return
+        except OSError as err:
+            self._end(err)
+            return
+        if not data:
+            self._end(None)
+            return
+        self._buffer += data
+        try:
+            payloads = take_frames(self._buffer)
+            for payload in payloads:
+                self._deliver(*decode_payload(payload))
+        except ChannelError as err:
+            self._end(err)
+
+    def _end(self, err: Exception | None) -> None:
+        if self._ended.is_set():
+            return
+        self._loop.remove_reader(self._fd)  # type: ignore[union-attr]
+        self._sock.close()
+        if err is not None and not self._closed:
+            log.warning("channel: %s", err)
+        self._ended.set()
+        self.on_close()
+
+    def _deliver(self, kind: str, body: Any) -> None:
+        try:
+            self.on_frame(kind, body)
+        except Exception:  # noqa: BLE001 - a listener bug must not cut the link
+            log.exception("channel frame handler failed on %s", kind)

@@ -12,6 +12,7 @@ The real-time process gets exactly this session's configuration: it is written t
 
 from __future__ import annotations
 
+import asyncio
 import itertools
 import logging
 import os
@@ -102,6 +103,9 @@ class ConsoleSession:
         state_dir: Overrides ``config.console.state_dir``.
         python: The interpreter of the real-time process.
         extra_args: Appended to its command line (e.g. ``["--seed", "3"]``).
+        loop: The web process's event loop: the channel is read there, so listeners are
+            called on its thread and must not block (see :class:`.channel.ChannelClient`);
+            :meth:`command` then refuses to run on it. None: a reader thread.
     """
 
     def __init__(
@@ -113,6 +117,7 @@ class ConsoleSession:
         state_dir: str | Path | None = None,
         python: str = sys.executable,
         extra_args: tuple[str, ...] = (),
+        loop: asyncio.AbstractEventLoop | None = None,
     ) -> None:
         self.config = config
         self.source = source
@@ -120,6 +125,7 @@ class ConsoleSession:
         self.state_dir = Path(state_dir if state_dir is not None else config.console.state_dir)
         self.python = python
         self.extra_args = tuple(extra_args)
+        self.loop = loop
         self._link: Link = "STARTING"
         self._lock = threading.Lock()
         self._state: dict[str, Any] | None = None
@@ -171,7 +177,7 @@ class ConsoleSession:
             p for p in (str(REPO_ROOT), env.get("PYTHONPATH", "")) if p)
         self.supervisor = Supervisor(
             self.realtime_argv(), self.state_dir, on_frame=self._on_frame,
-            on_link=self._on_link, env=env,
+            on_link=self._on_link, env=env, loop=self.loop,
         )
         self.supervisor.start()
         self._watchdog_stop.clear()
@@ -252,8 +258,9 @@ class ConsoleSession:
             return list(self._events)
 
     def add_listener(self, fn: Callable[[str, Any], None]) -> Callable[[], None]:
-        """``fn(kind, payload)`` on the channel reader thread for "output" (the
-        ``lru.state`` dict), "status" and "event", on the scene thread for "scene" (a
+        """``fn(kind, payload)`` on the thread that reads the channel (the event loop's,
+        given ``loop``) for "output" (the ``lru.state`` dict), "status" and "event", on
+        the scene thread for "scene" (a
         :class:`SceneFrame`), and "link" with the new link; must not block. Returns the
         unsubscribe function."""
         with self._lock:
@@ -270,6 +277,10 @@ class ConsoleSession:
     def command(self, name: str, /, timeout_s: float = 2.0, **args: Any) -> dict[str, Any]:
         """Send a command and wait for its acknowledgement (see CONTRACT §3 for the names
         and arguments); raises :class:`CommandError` on refusal, timeout or a lost link."""
+        if self.loop is not None and _running_loop() is self.loop:
+            # Its acknowledgement is read on this very loop: waiting here would hang.
+            raise CommandError(f"{name}: commands are sent from a worker thread, not the "
+                               "event loop that reads the channel")
         sup = self.supervisor
         client = sup.client if sup is not None else None
         if client is None or self._link != "ATTACHED":
@@ -422,3 +433,10 @@ class ConsoleSession:
         for future in pending:
             if not future.done():
                 future.set_result({"ok": False, "error": reason})
+
+
+def _running_loop() -> asyncio.AbstractEventLoop | None:
+    try:
+        return asyncio.get_running_loop()
+    except RuntimeError:
+        return None

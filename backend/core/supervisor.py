@@ -18,6 +18,7 @@ re-attaches to it instead of starting a second one (the lock makes a second one 
 
 from __future__ import annotations
 
+import asyncio
 import fcntl
 import logging
 import os
@@ -58,9 +59,12 @@ class Supervisor:
         argv: The real-time process's command line (``[python, -m, backend.core.realtime,
             --state-dir, DIR, ...]``).
         state_dir: Its state folder (socket, lock, log).
-        on_frame: ``fn(kind, body)`` for every channel frame (channel reader thread).
+        on_frame: ``fn(kind, body)`` for every channel frame (channel reader thread, or the
+            event loop's: see ``loop``).
         on_link: ``fn(link)`` with "STARTING", "ATTACHED" or "LOST" on every change.
         env: Environment of the spawned process (default: this one's).
+        loop: Read the channel on this event loop (see :class:`ChannelClient`); frames and
+            link changes then arrive on its thread.
     """
 
     def __init__(
@@ -75,6 +79,7 @@ class Supervisor:
         healthy_after_s: float = 10.0,
         env: dict[str, str] | None = None,
         cwd: str | Path | None = None,
+        loop: asyncio.AbstractEventLoop | None = None,
     ) -> None:
         self.argv = list(argv)
         self.state_dir = Path(state_dir)
@@ -86,6 +91,7 @@ class Supervisor:
         self.healthy_after_s = healthy_after_s
         self.env = env
         self.cwd = cwd
+        self.loop = loop
         self.process: subprocess.Popen | None = None
         """The real-time process this supervisor spawned last (None if it attached to one
         started by someone else)."""
@@ -189,7 +195,8 @@ class Supervisor:
         self._closed.clear()
         try:
             client = ChannelClient(self.socket_path, on_frame=self._frame,
-                                   on_close=self._closed.set, connect_timeout_s=0.5)
+                                   on_close=self._closed.set, connect_timeout_s=0.5,
+                                   loop=self.loop)
         except OSError:
             return None
         self.client = client

@@ -4,6 +4,7 @@ on a real-time process that cannot start."""
 
 from __future__ import annotations
 
+import asyncio
 import socket
 import struct
 import sys
@@ -19,8 +20,10 @@ from backend.core.channel import (
     ChannelError,
     ChannelServer,
     decode_payload,
+    MAX_FRAME_BYTES,
     encode_frame,
     recv_frame,
+    take_frames,
 )
 from backend.core.supervisor import Supervisor
 
@@ -230,3 +233,48 @@ def test_a_reader_that_falls_behind_gets_whole_frames_in_order(tmp_path) -> None
     assert seqs == sorted(set(seqs)) and len(seqs) + server.dropped() == n
     server.close()
     reader.close()
+
+
+def test_frames_are_taken_whole_from_a_stream_cut_anywhere() -> None:
+    frames = [encode_frame("output", {"seq": i, "pad": "z" * (i * 37)}) for i in range(20)]
+    stream = b"".join(frames)
+    buffer, got = bytearray(), []
+    for i in range(0, len(stream), 113):  # chunks that split prefixes, headers and bodies
+        buffer += stream[i:i + 113]
+        got += [decode_payload(p)[1]["seq"] for p in take_frames(buffer)]
+    assert got == list(range(20)) and not buffer
+    with pytest.raises(ChannelError, match="out of bounds"):
+        take_frames(bytearray(struct.pack(">I", MAX_FRAME_BYTES + 1)))
+
+
+def test_a_client_on_an_event_loop_reads_there_and_sees_the_end(tmp_path) -> None:
+    async def main() -> None:
+        loop = asyncio.get_running_loop()
+        loop_thread = threading.get_ident()
+        server = ChannelServer(tmp_path / "ch.sock", on_command=lambda reply, body: reply(
+            "ack", {"id": body["id"]}), hello=lambda: {"protocol": 1})
+        frames: list = []
+        closed = asyncio.Event()
+
+        def on_frame(kind, body) -> None:
+            frames.append((kind, body, threading.get_ident()))
+
+        client = await asyncio.to_thread(
+            ChannelClient, tmp_path / "ch.sock", on_frame=on_frame, on_close=closed.set,
+            loop=loop)
+        while server.clients < 1:
+            await asyncio.sleep(0.01)
+        for seq in range(200):
+            server.broadcast(encode_frame("output", {"seq": seq}))
+        client.send("command", {"id": 3})
+        while len(frames) < 202:
+            await asyncio.sleep(0.01)
+        assert [k for k, _, _ in frames][:1] == ["hello"]
+        assert [b["seq"] for k, b, _ in frames if k == "output"] == list(range(200))
+        assert ("ack", {"id": 3}) in [(k, b) for k, b, _ in frames]
+        assert {t for _, _, t in frames} == {loop_thread}
+        server.close()  # the real-time process going away
+        await asyncio.wait_for(closed.wait(), 2.0)
+        client.close()
+
+    asyncio.run(main())
