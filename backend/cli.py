@@ -94,8 +94,9 @@ def _bind(host: str, port: int, *, send_buffer_bytes: int):
 
 
 def uvicorn_config(app, config):
-    """The web server's settings: the stream's WebSocket options come from
-    ``[console.stream]`` and ``[console]`` (see :class:`lru_core.config.console.ConsoleStreamConfig`)."""
+    """The web server's settings; the stream's WebSocket options come from
+    ``[console.stream]`` and ``[console]``
+    (:class:`lru_core.config.console.ConsoleStreamConfig`)."""
     import uvicorn
 
     # uvloop and httptools (uvicorn's own fast paths): with them the stream's p99 at 50

@@ -5,9 +5,10 @@ frame and event, on the event loop that sends the stream: the console's session 
 channel there. Payloads from other threads (scene frames encoded by a worker, events) are
 handed to the loop: a queue, and one ``call_soon_threadsafe`` per run of payloads it has not
 taken yet (not per payload, not per client). On the loop each client's slot for that
-channel is overwritten and the client's sender task woken. A client that reads slowly is still awaiting its previous ``send`` when newer
-frames arrive; they replace each other in its slot (counted as dropped), so it gets the
-latest frame next and never holds up anyone else. The real-time process never sees any of it.
+channel is overwritten and the client's sender task woken. A client that reads slowly is
+still awaiting its previous ``send`` when newer frames arrive; they replace each other in
+its slot (counted as dropped), so it gets the latest frame next and never holds up anyone
+else. The real-time process never sees any of it.
 
 A frame is encoded to JSON once and the same text goes to every client: pose frames as they
 arrive, scene frames (thousands of points) in a worker thread, off the event loop; other

@@ -379,7 +379,7 @@ class ConsoleSession:
     def _scene_loop(self) -> None:
         lowered = self.web_priority
         if lowered and lowered.get("applied"):
-            # Started from the (spared) channel thread: web work, so lowered like the rest.
+            # Perhaps started from a spared channel thread: web work, lowered like the rest.
             renice_threads(lowered["requested"], only=threading.get_native_id())
         while not self._watchdog_stop.is_set():
             if not self._scene_wake.wait(1.0):
@@ -403,14 +403,16 @@ class ConsoleSession:
 
     def _lower_web_priority(self, realtime: dict[str, Any] | None) -> None:
         """If the real-time process could not raise its priority, lower ours (once; see
-        :mod:`.priority`), sparing the supervisor's thread and this channel thread so that
-        a real-time process spawned later starts at the default niceness."""
+        :mod:`.priority`), sparing the supervisor's thread, so that a real-time process
+        spawned later starts at the default niceness, and a channel reader thread of its
+        own. The event loop, when it reads the channel, is lowered like the rest: it also
+        serves REST, and the real-time process comes first."""
         fallback = self.config.console.web_nice_fallback
         if (self.web_priority is not None or fallback is None or not realtime
                 or realtime.get("requested") is None or realtime.get("applied")):
             return
         sup = self.supervisor
-        spare = {threading.get_native_id()}
+        spare = {threading.get_native_id()} if self.loop is None else set()
         if sup is not None and sup.native_id is not None:
             spare.add(sup.native_id)
         self.web_priority = renice_threads(fallback, exclude=spare).as_dict()

@@ -70,6 +70,35 @@ def test_the_web_process_lowers_itself_only_when_the_realtime_priority_was_refus
                            "detail": "niceness 5 on 2 threads", "fifo": None}
 
 
+LOOP_CHILD = textwrap.dedent("""
+    import asyncio, json, os, sys, threading
+    from backend.core.session import ConsoleSession, SourceSpec
+    from lru_core.config import load_config
+
+    session = ConsoleSession(load_config(), source=SourceSpec("simulate", scenario="default"),
+                             state_dir=sys.argv[1], loop=asyncio.new_event_loop())
+    refused = {"requested": -10, "applied": False, "nice": 0, "detail": "refused"}
+    seen = {}
+
+    def reader():  # stands in for the event loop's thread, which reads the channel
+        session._on_frame("hello", {"priority": refused})
+        seen["reader"] = os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
+
+    t = threading.Thread(target=reader)
+    t.start()
+    t.join()
+    seen["main"] = os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
+    print(json.dumps(seen))
+""")
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="per-thread niceness is Linux's")
+def test_an_event_loop_that_reads_the_channel_is_lowered_too(tmp_path) -> None:
+    out = subprocess.run([sys.executable, "-c", LOOP_CHILD, str(tmp_path)], cwd=REPO,
+                         capture_output=True, text=True, timeout=120, check=True)
+    assert json.loads(out.stdout.strip().splitlines()[-1]) == {"reader": 5, "main": 5}
+
+
 FIFO_CHILD = textwrap.dedent("""
     import json, os, threading, time
     from backend.core.priority import PriorityResult, fifo_threads
