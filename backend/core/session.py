@@ -260,9 +260,8 @@ class ConsoleSession:
     def add_listener(self, fn: Callable[[str, Any], None]) -> Callable[[], None]:
         """``fn(kind, payload)`` on the thread that reads the channel (the event loop's,
         given ``loop``) for "output" (the ``lru.state`` dict), "status" and "event", on
-        the scene thread for "scene" (a
-        :class:`SceneFrame`), and "link" with the new link; must not block. Returns the
-        unsubscribe function."""
+        the scene thread for "scene" (a :class:`SceneFrame`), and "link" with the new
+        link; must not block. Returns the unsubscribe function."""
         with self._lock:
             self._listeners.append(fn)
 

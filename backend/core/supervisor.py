@@ -63,8 +63,8 @@ class Supervisor:
             event loop's: see ``loop``).
         on_link: ``fn(link)`` with "STARTING", "ATTACHED" or "LOST" on every change.
         env: Environment of the spawned process (default: this one's).
-        loop: Read the channel on this event loop (see :class:`ChannelClient`); frames and
-            link changes then arrive on its thread.
+        loop: Read the channel on this event loop (see :class:`ChannelClient`); frames
+            and the "ATTACHED" that a hello brings then arrive on its thread.
     """
 
     def __init__(
