@@ -37,6 +37,8 @@ from typing import Any
 import numpy as np
 import orjson
 
+from ..core.channel import running_loop
+
 log = logging.getLogger(__name__)
 
 CHANNELS = ("pose", "status", "scans", "detections", "events", "landing")
@@ -192,7 +194,6 @@ class StreamHub:
         self.frames_sent_closed = 0
         self.frames_dropped_closed = 0
         self._loop: asyncio.AbstractEventLoop | None = None
-        self._loop_thread: int | None = None
         self._status_task: asyncio.Task | None = None
         self._scene_worker = ThreadPoolExecutor(1, thread_name_prefix="stream-scene")
         self._scene_busy = threading.Lock()
@@ -202,9 +203,7 @@ class StreamHub:
 
     # lifecycle ----------------------------------------------------------------------------
     def start(self, loop: asyncio.AbstractEventLoop) -> None:
-        """Called on ``loop``'s thread."""
         self._loop = loop
-        self._loop_thread = threading.get_ident()
         self._status_task = loop.create_task(self._status_loop())
 
     async def stop(self) -> None:
@@ -236,7 +235,7 @@ class StreamHub:
         """Publish now when called on the loop (the session reads the channel there);
         from another thread, queue for the loop: only the first of a run of payloads wakes
         it (a busy loop takes a burst in one callback, not one wake-up per frame)."""
-        if threading.get_ident() == self._loop_thread:
+        if running_loop() is loop:
             self._publish(kind, payload)
             return
         with self._handoff_lock:

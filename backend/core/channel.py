@@ -350,6 +350,14 @@ class ChannelServer:
 # -- the console side ---------------------------------------------------------------------------
 
 
+def running_loop() -> asyncio.AbstractEventLoop | None:
+    """The event loop running on this thread, if any."""
+    try:
+        return asyncio.get_running_loop()
+    except RuntimeError:
+        return None
+
+
 class ChannelClient:
     """A connection to the real-time process: every frame goes to ``on_frame(kind, body)``;
     ``on_close()`` is called once when the connection ends (the peer died or closed it),
@@ -442,10 +450,7 @@ class ChannelClient:
 
     # -- reading on the event loop ---------------------------------------------------------------
     def _on_loop_thread(self) -> bool:
-        try:
-            return asyncio.get_running_loop() is self._loop
-        except RuntimeError:
-            return False
+        return running_loop() is self._loop
 
     def _on_readable(self) -> None:
         try:

@@ -30,6 +30,7 @@ from typing import Any, Literal
 from lru_core.config import LruConfig, config_to_toml
 from lru_core.telegrams import json_state
 
+from .channel import running_loop
 from .output_frame import pose_from_body, state_from_body
 from .priority import renice_threads
 from .realtime import SOCKET_NAME
@@ -276,7 +277,7 @@ class ConsoleSession:
     def command(self, name: str, /, timeout_s: float = 2.0, **args: Any) -> dict[str, Any]:
         """Send a command and wait for its acknowledgement (see CONTRACT §3 for the names
         and arguments); raises :class:`CommandError` on refusal, timeout or a lost link."""
-        if self.loop is not None and _running_loop() is self.loop:
+        if self.loop is not None and running_loop() is self.loop:
             # Its acknowledgement is read on this very loop: waiting here would hang.
             raise CommandError(f"{name}: commands are sent from a worker thread, not the "
                                "event loop that reads the channel")
@@ -434,10 +435,3 @@ class ConsoleSession:
         for future in pending:
             if not future.done():
                 future.set_result({"ok": False, "error": reason})
-
-
-def _running_loop() -> asyncio.AbstractEventLoop | None:
-    try:
-        return asyncio.get_running_loop()
-    except RuntimeError:
-        return None
