@@ -101,7 +101,7 @@ export class StripCharts {
           {
             stroke: axisColor, grid: { stroke: grid, width: 1 }, ticks: { show: false }, size: 18,
             font: "12px system-ui, sans-serif",
-            values: (u, splits) => splits.map((v) => (this.lastT === null ? "" : `${Math.round(v - this.lastT)}`)),
+            values: (u, splits) => splits.map((v) => (this.lastT === null ? "" : `${Math.round(v - this.lastT)} s`)),
           },
           {
             stroke: axisColor, grid: { stroke: grid, width: 1 }, ticks: { show: false }, size: 50,
