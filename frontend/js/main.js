@@ -119,10 +119,9 @@ function renderStatus() {
 
   const pts = document.getElementById("points");
   const p = s.points || {};
-  const rows = Object.entries(p).sort(([a], [b]) => a.localeCompare(b))
-    .map(([k, v]) => `<span data-testid="points-${k}" data-kept="${v.kept}" data-dropped="${v.dropped}">${k} ${v.kept} / ${v.dropped}</span>`);
-  // What the two numbers are, said on the bar itself: an operator at night does not hover.
-  pts.innerHTML = rows.length ? ["points kept / dropped", ...rows].join("<br>") : "";
+  pts.innerHTML = Object.entries(p).sort(([a], [b]) => a.localeCompare(b))
+    .map(([k, v]) => `<span data-testid="points-${k}" data-kept="${v.kept}" data-dropped="${v.dropped}">${k} ${v.kept} / ${v.dropped}</span>`)
+    .join("<br>");
 
   const gate = document.getElementById("gate-state");
   const on = latestPose && typeof latestPose.output_enabled === "boolean" ? latestPose.output_enabled : s.output_enabled;
