@@ -54,6 +54,20 @@ class MapLandmark:
     """Consecutive converged scans in which its points sat off its geometry."""
     refinements: int = 1
     """Sightings averaged into its geometry by shape refinement (its creation counts)."""
+    points: float = 0.0
+    """Lines: how many points the line was built from (weights a merge of two map lines)."""
+    radius_sightings: int = 1
+    """Arcs: detected radii averaged into its radius (its creation counts)."""
+    radius_mean: float = float("nan")
+    """Arcs: running mean of the detected radius, m (the map radius)."""
+    radius_m2: float = 0.0
+    """Arcs: sum of squared deviations of the detected radii (Welford), m²."""
+
+    @property
+    def radius_sd(self) -> float:
+        """Arcs: scatter of the detected radius over scans, m (nan before 2 sightings)."""
+        n = self.radius_sightings
+        return float(np.sqrt(self.radius_m2 / (n - 1))) if n > 1 else float("nan")
 
 
 @dataclass(frozen=True)
@@ -108,10 +122,11 @@ def transform_geometry(geom, kinds, tx, ty, phi):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def _cost_matrix(rows, kinds, mgeom, mkinds, arc_gate, radius_gate, cos_gate, angle_gate,
-                 offset_gate, margin):  # pragma: no cover - compiled
+def _cost_matrix(rows, kinds, mgeom, mkinds, arc_gate, radius_gate, radius_fraction, cos_gate,
+                 angle_gate, offset_gate, margin):  # pragma: no cover - compiled
     """Normalised association costs (D, K); inf outside the gates, ≤ 1 is a candidate pair.
-    Lines add up to 0.5 for poor overlap of their extents."""
+    Lines add up to 0.5 for poor overlap of their extents. The radius gate is
+    ``max(radius_gate, radius_fraction · r_map)``."""
     nd = rows.shape[0]
     nm = mgeom.shape[0]
     cost = np.full((nd, nm), np.inf)
@@ -122,7 +137,7 @@ def _cost_matrix(rows, kinds, mgeom, mkinds, arc_gate, radius_gate, cos_gate, an
                 continue
             g = mgeom[j]
             if kinds[i] == KIND_ARC:
-                if abs(r[RADIUS] - g[RADIUS]) > radius_gate:
+                if abs(r[RADIUS] - g[RADIUS]) > max(radius_gate, radius_fraction * g[RADIUS]):
                     continue
                 d2 = (r[CX] - g[CX]) ** 2 + (r[CY] - g[CY]) ** 2
                 cost[i, j] = d2 / (arc_gate * arc_gate)
@@ -272,6 +287,8 @@ class _Candidate:
     covariance: NDArray[np.float64]
     count: int = 1
     last_scan: int = 0
+    points: float = 0.0
+    """Lines: points of its latest sighting."""
 
 
 class LandmarkMap:
@@ -287,8 +304,13 @@ class LandmarkMap:
         self._cos_gate = np.cos(np.deg2rad(cfg.line_angle_gate_deg))
 
     # -- building ----------------------------------------------------------------------
-    def _add(self, kind, geometry, covariance, from_reference: bool) -> MapLandmark:
-        lm = MapLandmark(self._next_id, kind, geometry, covariance, from_reference)
+    def _add(
+        self, kind, geometry, covariance, from_reference: bool, points: float = 0.0
+    ) -> MapLandmark:
+        lm = MapLandmark(self._next_id, kind, geometry, covariance, from_reference,
+                         points=points)
+        if kind is LandmarkKind.ARC:
+            lm.radius_mean = float(geometry[RADIUS])
         self._next_id += 1
         self.landmarks.append(lm)
         self._arrays = None
@@ -306,7 +328,8 @@ class LandmarkMap:
             float(angle),
         )
         for det, row in zip(detections.all, rows):
-            self._add(det.kind, row.copy(), det.covariance, True)
+            self._add(det.kind, row.copy(), det.covariance, True, float(len(det.inliers)))
+        self._merge_lines()
 
     def shift(self, delta: NDArray[np.float64]) -> None:
         """Move every landmark (and candidate) by ``delta`` (2,) in L's plane axes, m."""
@@ -368,7 +391,8 @@ class LandmarkMap:
         if nd and geom.shape[0]:
             cost = _cost_matrix(
                 rows, detections.kinds, geom, kinds, cfg.arc_gate_m, cfg.arc_radius_gate_m,
-                self._cos_gate, np.deg2rad(cfg.line_angle_gate_deg), cfg.line_offset_gate_m,
+                cfg.arc_radius_gate_fraction, self._cos_gate,
+                np.deg2rad(cfg.line_angle_gate_deg), cfg.line_offset_gate_m,
                 cfg.line_extent_margin_m,
             )
             ii, jj = np.nonzero(cost <= 1.5)
@@ -420,13 +444,17 @@ class LandmarkMap:
             labels = detections.labels
             counts = np.bincount(labels[labels >= 0], minlength=rows.shape[0]).astype(float)
             self.refine_shape(rows, association.pairs, counts, np.asarray(translation))
-        seen = set()
+        seen: set[int] = set()
+        radius_seen: set[int] = set()
         for i, j in association.pairs:
             lm = self.landmarks[j]
             if j not in seen:
                 lm.hits += 1
                 lm.last_seen_t = t
                 seen.add(j)
+            if converged and lm.kind is LandmarkKind.ARC and j not in radius_seen:
+                radius_seen.add(j)
+                self._observe_radius(lm, float(rows[i][RADIUS]))
             if converged and lm.kind is LandmarkKind.LINE:
                 row = rows[i]
                 g = lm.geometry
@@ -440,6 +468,8 @@ class LandmarkMap:
             self.landmarks[j].misses += 1
         if converged and mean_residuals is not None and len(seen) >= 3:
             self._drop_inconsistent(seen, mean_residuals)
+        if converged:
+            self._drop_unstable_radii()
         if not self.cfg.allow_new_landmarks:
             return
         if not converged:
@@ -455,7 +485,8 @@ class LandmarkMap:
             if c.count >= self.cfg.promote_after_scans and room:
                 self._candidates.remove(c)
                 if not self._duplicates_map(c):
-                    self._add(c.kind, c.geometry, c.covariance, False)
+                    self._add(c.kind, c.geometry, c.covariance, False, c.points)
+                    self._merge_lines()
 
     def refine_shape(
         self,
@@ -499,6 +530,94 @@ class LandmarkMap:
             lm.refinements += 1
         self._arrays = None
 
+    def _observe_radius(self, lm: MapLandmark, radius: float) -> None:
+        """One more detected radius of map pillar ``lm``: Welford scatter, and the map radius
+        becomes the running mean (window ``arc_radius_window_scans``)."""
+        lm.radius_sightings += 1
+        n = lm.radius_sightings
+        gain = 1.0 / min(n, self.cfg.arc_radius_window_scans)
+        delta = radius - lm.radius_mean
+        lm.radius_mean += gain * delta
+        lm.radius_m2 += delta * (radius - lm.radius_mean)
+        g = lm.geometry.copy()
+        g[RADIUS] = lm.radius_mean
+        lm.geometry = g
+        self._arrays = None
+
+    def _drop_unstable_radii(self) -> None:
+        """Pillars whose radius is not stable over scans are not pillars (see
+        ``arc_radius_max_sd_fraction``); never below two landmarks."""
+        cfg = self.cfg
+        keep = []
+        for lm in self.landmarks:
+            unstable = (
+                lm.kind is LandmarkKind.ARC
+                and lm.radius_sightings >= cfg.promote_after_scans
+                and lm.radius_sd > max(0.5 * cfg.arc_radius_gate_m,
+                                       cfg.arc_radius_max_sd_fraction * lm.radius_mean)
+            )
+            if not unstable:
+                keep.append(lm)
+        if len(keep) < len(self.landmarks) and len(keep) >= 2:
+            self.landmarks = keep
+            self._arrays = None
+
+    def _merge_lines(self) -> None:
+        """Map lines that are one physical line (``line_merge_*``) become one, fitted over
+        the moments of both lines' points (each line stands for its point count spread
+        evenly over its extent); it keeps the older id."""
+        cfg = self.cfg
+        cos_gate = np.cos(np.deg2rad(cfg.line_merge_angle_deg))
+        merged = True
+        while merged:
+            merged = False
+            lines = [k for k, lm in enumerate(self.landmarks) if lm.kind is LandmarkKind.LINE]
+            for a_pos, a in enumerate(lines):
+                for b in lines[a_pos + 1:]:
+                    ga, gb = self.landmarks[a].geometry, self.landmarks[b].geometry
+                    if float(ga[NORMAL] @ gb[NORMAL]) < cos_gate:
+                        continue
+                    if abs(ga[OFFSET] - gb[OFFSET]) > cfg.line_merge_offset_m:
+                        continue
+                    sb = sorted(float(ga[TANGENT] @ e) for e in segment_ends(gb))
+                    if max(sb[0], ga[S_MIN]) - min(sb[1], ga[S_MAX]) > cfg.line_merge_gap_m:
+                        continue
+                    self._join_lines(a, b)
+                    merged = True
+                    break
+                if merged:
+                    break
+
+    def _join_lines(self, a: int, b: int) -> None:
+        la, lb = self.landmarks[a], self.landmarks[b]
+        weights, means, scatter = [], [], np.zeros((2, 2))
+        for lm in (la, lb):
+            g = lm.geometry
+            w = max(lm.points, 2.0)
+            mid = 0.5 * (g[S_MIN] + g[S_MAX])
+            length = g[S_MAX] - g[S_MIN]
+            weights.append(w)
+            means.append(g[OFFSET] * g[NORMAL] + mid * g[TANGENT])
+            scatter += w * length**2 / 12.0 * np.outer(g[TANGENT], g[TANGENT])
+        total = sum(weights)
+        centre = (weights[0] * means[0] + weights[1] * means[1]) / total
+        for w, m in zip(weights, means):
+            scatter += w * np.outer(m - centre, m - centre)
+        n = np.linalg.eigh(scatter)[1][:, 0]
+        d = float(n @ centre)
+        if d < 0.0:
+            n, d = -n, -d
+        t = np.array([n[1], -n[0]])
+        ends = [e for lm in (la, lb) for e in segment_ends(lm.geometry)]
+        s = [float(t @ e) for e in ends]
+        keep, gone = (la, lb) if la.id < lb.id else (lb, la)
+        keep.geometry = np.array([n[0], n[1], d, t[0], t[1], min(s), max(s)])
+        keep.points = total
+        keep.from_reference = la.from_reference or lb.from_reference
+        keep.hits = max(la.hits, lb.hits)
+        self.landmarks.remove(gone)
+        self._arrays = None
+
     def _drop_inconsistent(self, seen: set[int], mean_residuals: NDArray[np.float64]) -> None:
         drop = []
         for j in seen:
@@ -525,7 +644,8 @@ class LandmarkMap:
             if det.kind is LandmarkKind.ARC:
                 close = (
                     np.hypot(row[CX] - g[CX], row[CY] - g[CY]) < gate
-                    and abs(row[RADIUS] - g[RADIUS]) < gate
+                    and abs(row[RADIUS] - g[RADIUS])
+                    < max(gate, self.cfg.arc_radius_gate_fraction * g[RADIUS])
                 )
             else:
                 close = (
@@ -544,8 +664,11 @@ class LandmarkMap:
                 c.geometry = new
                 c.count += 1
                 c.last_scan = self._scan_count
+                c.points = float(len(det.inliers))
                 return
-        self._candidates.append(_Candidate(det.kind, row, det.covariance, 1, self._scan_count))
+        self._candidates.append(
+            _Candidate(det.kind, row, det.covariance, 1, self._scan_count, float(len(det.inliers)))
+        )
 
     def _duplicates_map(self, c: _Candidate) -> bool:
         kinds, geom = self.arrays()
@@ -555,7 +678,8 @@ class LandmarkMap:
         kind = np.array([kind_code(c.kind)])
         cost = _cost_matrix(
             c.geometry[None, :], kind, geom, kinds, 2 * cfg.arc_gate_m, 2 * cfg.arc_radius_gate_m,
-            self._cos_gate, np.deg2rad(cfg.line_angle_gate_deg), 2 * cfg.line_offset_gate_m,
+            2 * cfg.arc_radius_gate_fraction, self._cos_gate,
+            np.deg2rad(cfg.line_angle_gate_deg), 2 * cfg.line_offset_gate_m,
             cfg.line_extent_margin_m,
         )
         return bool(np.any(cost <= 1.0))

@@ -14,7 +14,53 @@ class AssociationConfig(StrictModel):
         0.3, gt=0.0, description="Max distance between predicted and detected pillar centres, m."
     )
     arc_radius_gate_m: float = Field(
-        0.03, gt=0.0, description="Max difference of map and detected pillar radius, m."
+        0.03,
+        gt=0.0,
+        description=(
+            "Max difference of map and detected pillar radius, m, for small pillars; larger "
+            "ones allow arc_radius_gate_fraction of their radius (a partly seen monopile's "
+            "radius is less certain than a whole leg's)."
+        ),
+    )
+    arc_radius_gate_fraction: float = Field(
+        0.1,
+        ge=0.0,
+        le=1.0,
+        description="Max radius difference as a fraction of the map radius (see above).",
+    )
+    arc_radius_window_scans: int = Field(
+        100,
+        ge=1,
+        description=(
+            "Each map pillar's radius is the running mean of its detections over up to this "
+            "many scans (then exponential), scans."
+        ),
+    )
+    arc_radius_max_sd_fraction: float = Field(
+        0.05,
+        gt=0.0,
+        description=(
+            "A pillar whose detected radius scatters over scans by more than this fraction "
+            "of its radius (and more than arc_radius_gate_m / 2), after promote_after_scans "
+            "sightings, is dropped: a corner or a clutter arc changes its fitted radius with "
+            "the view, a pillar does not."
+        ),
+    )
+    line_merge_angle_deg: float = Field(
+        2.0,
+        gt=0.0,
+        le=30.0,
+        description=(
+            "Two map lines whose normals differ by at most this, offsets by at most "
+            "line_merge_offset_m and extents by a gap of at most line_merge_gap_m are one "
+            "physical line and are merged (their points' moments added), deg."
+        ),
+    )
+    line_merge_offset_m: float = Field(
+        0.03, gt=0.0, description="Max offset difference of two map lines to merge them, m."
+    )
+    line_merge_gap_m: float = Field(
+        4.0, ge=0.0, description="Max gap along the line between two map lines to merge, m."
     )
     line_angle_gate_deg: float = Field(
         5.0, gt=0.0, le=90.0, description="Max difference of line normal angles, deg."

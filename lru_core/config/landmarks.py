@@ -48,6 +48,44 @@ class LineRansacConfig(StrictModel):
     )
 
 
+class LineMergeConfig(StrictModel):
+    """One physical line is one landmark (:mod:`lru_core.landmarks.merge`): detected lines
+    grow over the free collinear pieces of their wall, and collinear lines are merged and
+    refit over the union of their points."""
+
+    enabled: bool = Field(True, description="Grow and merge collinear line pieces.")
+    angle_deg: float = Field(
+        2.0,
+        gt=0.0,
+        le=30.0,
+        description=(
+            "Largest difference of two pieces' normals to merge them, deg. Pieces of ~30 "
+            "points have σ ≈ 0.5° each; the joint fit's RMS and offset_m decide the rest."
+        ),
+    )
+    offset_m: float = Field(
+        0.02,
+        gt=0.0,
+        description="Largest mean distance of a piece's points from the joint line, m.",
+    )
+    gap_m: float = Field(
+        4.0,
+        ge=0.0,
+        description=(
+            "Largest gap along the line between two pieces (or a line and a free piece it "
+            "grows over), m: a 1 m leg 4 m in front of a wall casts a ~3 m shadow on it."
+        ),
+    )
+    min_piece_points: int = Field(
+        8,
+        ge=2,
+        description=(
+            "A free run must have this many points on the line to be taken into it (a "
+            "pillar or post crossing the line leaves only one or two)."
+        ),
+    )
+
+
 class ArcRansacConfig(StrictModel):
     """RANSAC arc (pillar) settings. Thesis table 4.1: iterNum 200, thDist 0.005 m, thInl 6,
     radius 0.15–0.20 m."""
@@ -66,8 +104,18 @@ class ArcRansacConfig(StrictModel):
         ),
     )
     min_inliers: int = Field(6, ge=3, description="Minimum inliers of an arc (thInl).")
-    min_radius_m: float = Field(0.15, gt=0.0, description="Smallest pillar radius (minRadius), m.")
-    max_radius_m: float = Field(0.20, gt=0.0, description="Largest pillar radius (maxRadius), m.")
+    min_radius_m: float = Field(
+        0.1,
+        gt=0.0,
+        description=(
+            "Smallest pillar radius (minRadius), m. The thesis's rig had 0.15–0.20 m pillars "
+            "(config/thesis.toml keeps that band); offshore legs, tubes and monopiles span "
+            "0.1–5 m, and each landmark's radius is estimated and kept in the map instead."
+        ),
+    )
+    max_radius_m: float = Field(
+        5.0, gt=0.0, description="Largest pillar radius (maxRadius), m: a 10 m monopile."
+    )
     max_count: int = Field(3, ge=0, le=50, description="Arcs searched per scan (narcs).")
     hypothesis_radius_slack_m: float = Field(
         0.08,
@@ -85,8 +133,38 @@ class ArcRansacConfig(StrictModel):
         ge=0.0,
         le=1.0,
         description=(
-            "The extreme inliers must span at least this fraction of the diameter. A leg "
-            "(r ≈ 7 cm) fitted with a pillar-sized radius fails this."
+            "Angular coverage: the extreme inliers must span at least this fraction of the "
+            "chord the scanner can see of the fitted circle (≈ the diameter for a small "
+            "pillar, less for a monopile close by). A leg (r ≈ 7 cm) fitted with a "
+            "pillar-sized radius fails this."
+        ),
+    )
+    min_curvature_significance: float = Field(
+        25.0,
+        ge=0.0,
+        description=(
+            "The circle must explain the inliers better than one straight line by this many "
+            "noise variances ((SSE_line − SSE_circle) / σ²): a flat box face or a piece of "
+            "wall is no pillar, however well a 5 m circle fits it. A line piece that a circle "
+            "within the radius bounds explains this much better is left to the arc search."
+        ),
+    )
+    corner_variance_ratio: float = Field(
+        0.5,
+        ge=0.0,
+        le=1.0,
+        description=(
+            "Not a corner: if two lines meeting at one inlier leave a residual variance below "
+            "this fraction of the circle's, the run is a box corner, not a pillar."
+        ),
+    )
+    wide_sample_window_points: int = Field(
+        60,
+        ge=1,
+        description=(
+            "Every fourth hypothesis draws its 2nd and 3rd points within this many points "
+            "instead of sample_window_points: three points a few beams apart on a monopile "
+            "several metres across fix no radius."
         ),
     )
     free_space_check: bool = Field(
@@ -118,6 +196,9 @@ class LandmarkConfig(StrictModel):
     seed: int = Field(0, ge=0, description="Seed of the RANSAC random generator (deterministic).")
     line: LineRansacConfig = Field(LineRansacConfig(), description="RANSAC line settings.")
     arc: ArcRansacConfig = Field(ArcRansacConfig(), description="RANSAC arc settings.")
+    line_merge: LineMergeConfig = Field(
+        LineMergeConfig(), description="Growing and merging collinear line pieces."
+    )
     sampling: Literal["local", "uniform"] = Field(
         "local",
         description=(

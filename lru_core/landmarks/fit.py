@@ -83,6 +83,52 @@ def _line_tls(pts, idx, sigma_floor):  # pragma: no cover - compiled
     return nx, ny, d, var_a, var_d, cov_ad, rms, c_s + s_min, c_s + s_max
 
 
+@numba.njit(cache=True, inline="always")
+def _tls_ee(n, sx, sy, sxx, syy, sxy):  # pragma: no cover - compiled
+    """Sum of squared perpendicular residuals of the TLS line through n points with these
+    coordinate sums (the scatter's smaller eigenvalue)."""
+    if n < 2:
+        return 0.0
+    a = sxx - sx * sx / n
+    c = syy - sy * sy / n
+    b = sxy - sx * sy / n
+    return max(0.5 * (a + c) - np.sqrt(0.25 * (a - c) ** 2 + b * b), 0.0)
+
+
+@numba.njit(cache=True)
+def _line_and_corner_ee(pts, idx, min_side):  # pragma: no cover - compiled
+    """For points pts[idx] in order: the squared-residual sums of one TLS line through all of
+    them, and of the best two lines meeting at one split point (each side ≥ ``min_side``
+    points; inf if there are too few). How an arc tells itself from a flat face or a corner."""
+    n = idx.shape[0]
+    csx = np.zeros(n + 1)
+    csy = np.zeros(n + 1)
+    csxx = np.zeros(n + 1)
+    csyy = np.zeros(n + 1)
+    csxy = np.zeros(n + 1)
+    # Relative to the first point: the sums stay well conditioned far from the origin.
+    ox = pts[idx[0], 0]
+    oy = pts[idx[0], 1]
+    for k in range(n):
+        x = pts[idx[k], 0] - ox
+        y = pts[idx[k], 1] - oy
+        csx[k + 1] = csx[k] + x
+        csy[k + 1] = csy[k] + y
+        csxx[k + 1] = csxx[k] + x * x
+        csyy[k + 1] = csyy[k] + y * y
+        csxy[k + 1] = csxy[k] + x * y
+    one = _tls_ee(n, csx[n], csy[n], csxx[n], csyy[n], csxy[n])
+    two = np.inf
+    for k in range(min_side, n - min_side + 1):
+        left = _tls_ee(k, csx[k], csy[k], csxx[k], csyy[k], csxy[k])
+        right = _tls_ee(
+            n - k, csx[n] - csx[k], csy[n] - csy[k], csxx[n] - csxx[k], csyy[n] - csyy[k],
+            csxy[n] - csxy[k],
+        )
+        two = min(two, left + right)
+    return one, two
+
+
 @numba.njit(cache=True)
 def _circle_taubin(pts, idx):  # pragma: no cover - compiled
     """Taubin algebraic circle through pts[idx] → (cx, cy, r, ok)."""

@@ -35,10 +35,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..config.landmarks import ArcRansacConfig, LandmarkConfig, LineRansacConfig
-from .fit import _circle_fit, _line_tls
+from .fit import _circle_fit, _line_and_corner_ee, _line_tls
 from .geometry import (
     CX, CY, KIND_ARC, KIND_LINE, NX, NY, OFFSET, RADIUS, ROW_SIZE, S_MAX, S_MIN, TX, TY,
 )
+from .merge import merge_lines
 from .types import ArcLandmark, LandmarkSet, LineLandmark
 
 # Result rows: [0:7] the geometry row (:mod:`.geometry`), then the rms and per kind —
@@ -85,6 +86,12 @@ class SearchParams(NamedTuple):
     """A three-point hypothesis may miss the radius bounds by this much, m."""
     min_chord_fraction: float
     free_space_check: bool
+    min_curvature_significance: float
+    """Arcs must beat one line by this many noise variances; lines that a circle within the
+    radius bounds beats by as much are arc pieces (lines read it from the arc config)."""
+    corner_variance_ratio: float
+    wide_sample_window_points: int
+    """Every fourth arc hypothesis samples its partners this far out (0 for lines)."""
 
 
 class View(NamedTuple):
@@ -106,6 +113,8 @@ def search_params(cfg: LandmarkConfig) -> tuple[SearchParams, SearchParams]:
     unused: dict[str, float | bool] = {
         "min_length_m": 0.0, "max_length_m": 0.0, "min_radius_m": 0.0, "max_radius_m": 0.0,
         "radius_slack_m": 0.0, "min_chord_fraction": 0.0, "free_space_check": False,
+        "min_curvature_significance": 0.0, "corner_variance_ratio": 0.0,
+        "wide_sample_window_points": 0,
     }
 
     def params(
@@ -128,7 +137,9 @@ def search_params(cfg: LandmarkConfig) -> tuple[SearchParams, SearchParams]:
         )
 
     line = params(
-        KIND_LINE, lc, min_length_m=float(lc.min_length_m), max_length_m=float(lc.max_length_m)
+        KIND_LINE, lc, min_length_m=float(lc.min_length_m), max_length_m=float(lc.max_length_m),
+        max_radius_m=float(ac.max_radius_m),
+        min_curvature_significance=float(ac.min_curvature_significance),
     )
     arc = params(
         KIND_ARC, ac,
@@ -137,6 +148,9 @@ def search_params(cfg: LandmarkConfig) -> tuple[SearchParams, SearchParams]:
         radius_slack_m=float(ac.hypothesis_radius_slack_m),
         min_chord_fraction=float(ac.min_chord_fraction),
         free_space_check=bool(ac.free_space_check),
+        min_curvature_significance=float(ac.min_curvature_significance),
+        corner_variance_ratio=float(ac.corner_variance_ratio),
+        wide_sample_window_points=int(ac.wide_sample_window_points),
     )
     return line, arc
 
@@ -283,7 +297,21 @@ def _refine_line(pts, beam, usable, nx, ny, d, seed, prm):  # pragma: no cover -
         and prm.min_length_m <= length <= prm.max_length_m
         and res[6] <= prm.max_rms_m
     )
+    if ok and prm.min_curvature_significance > 0.0:
+        ok = not _arc_piece(pts, idx, res[6], prm)
     return ok, _line_row(res), idx
+
+
+@numba.njit(cache=True)
+def _arc_piece(pts, idx, rms, prm):  # pragma: no cover - compiled
+    """A line run that a circle within the arc bounds explains clearly better is a piece
+    of a large pillar (a monopile's side is straight within 2 cm over ~1 m), not a wall."""
+    n = idx.shape[0]
+    cx, cy, r, c_rms, cov, ok = _circle_fit(pts, idx, 3, 0.02, prm.noise_sigma_m)
+    if not ok or r > 2.0 * prm.max_radius_m:  # a 1 m piece fixes its radius only roughly
+        return False
+    sigma2 = max(c_rms * c_rms * n / max(n - 3, 1), prm.noise_sigma_m * prm.noise_sigma_m)
+    return (rms * rms - c_rms * c_rms) * n / sigma2 >= prm.min_curvature_significance
 
 
 @numba.njit(cache=True)
@@ -375,12 +403,14 @@ def _free_space_ok(pts, beam, end, step, cx, cy, r, vx, vy, th):  # pragma: no c
 
 
 @numba.njit(cache=True, inline="always")
-def _arc_hypothesis(pts, cand, m, u, prm, view):  # pragma: no cover - compiled
+def _arc_hypothesis(pts, cand, m, u, prm, view, h):  # pragma: no cover - compiled
     """The circle through a sample point and two partners, if its radius is near the bounds
-    and it shows its convex side → (ok, seed, cx, cy, r)."""
+    and it shows its convex side → (ok, seed, cx, cy, r). Hypothesis ``h`` samples wide
+    every fourth time (large arcs)."""
     a = min(int(u[0] * m), m - 1)
-    b = _partner(a, m, u[1], 1, prm.sample_window_points, prm.local_sampling)
-    c = _partner(a, m, u[2], -1, prm.sample_window_points, prm.local_sampling)
+    window = prm.wide_sample_window_points if h % 4 == 3 else prm.sample_window_points
+    b = _partner(a, m, u[1], 1, window, prm.local_sampling)
+    c = _partner(a, m, u[2], -1, window, prm.local_sampling)
     if b == a or c == a or b == c:
         return False, 0, 0.0, 0.0, 0.0
     i = cand[a]
@@ -430,18 +460,38 @@ def _refine_arc(pts, beam, usable, cx, cy, r, seed, prm, view):  # pragma: no co
         mean_range += np.sqrt((pts[idx[k], 0] - vx) ** 2 + (pts[idx[k], 1] - vy) ** 2)
     mean_range /= idx.shape[0]
     centre_range = np.sqrt((cx - vx) ** 2 + (cy - vy) ** 2)
+    # The part of a circle a scanner at centre_range can see spans this chord (≈ 2r far off).
+    visible = 2.0 * r * np.sqrt(max(1.0 - (r / max(centre_range, r)) ** 2, 0.0))
     ok = (
         ok
         and prm.min_radius_m <= r <= prm.max_radius_m
         and rms <= prm.max_rms_m
-        and chord >= prm.min_chord_fraction * 2.0 * r
+        and chord >= prm.min_chord_fraction * visible
         and centre_range > mean_range
     )
+    if ok:
+        ok = _looks_round(pts, idx, rms, prm)
     if ok and prm.free_space_check:
         ok = _free_space_ok(pts, beam, f, -1, cx, cy, r, vx, vy, th) and _free_space_ok(
             pts, beam, g, 1, cx, cy, r, vx, vy, th
         )
     return ok, _arc_row(cx, cy, r, rms, chord, cov), idx
+
+
+@numba.njit(cache=True)
+def _looks_round(pts, idx, rms, prm):  # pragma: no cover - compiled
+    """An arc must be curved beyond the noise (its circle explains the points clearly better
+    than one line: a flat box face is no pillar) and not a corner (two lines meeting at one
+    point must not explain them clearly better than the circle)."""
+    n = idx.shape[0]
+    ee_circle = rms * rms * n
+    ee_line, ee_corner = _line_and_corner_ee(pts, idx, 3)
+    sigma2 = max(ee_circle / max(n - 3, 1), prm.noise_sigma_m * prm.noise_sigma_m)
+    if (ee_line - ee_circle) / sigma2 < prm.min_curvature_significance:
+        return False
+    return not (
+        n >= 8 and ee_corner / max(n - 4, 1) < prm.corner_variance_ratio * ee_circle / (n - 3)
+    )
 
 
 @numba.njit(cache=True)
@@ -508,7 +558,7 @@ def _search(pts, beam, avail, rand, prm, view, labels, label_base):  # pragma: n
             if is_line:
                 ok, i, p0, p1, p2 = _line_hypothesis(pts, cand, m, rand[s, h], prm)
             else:
-                ok, i, p0, p1, p2 = _arc_hypothesis(pts, cand, m, rand[s, h], prm, view)
+                ok, i, p0, p1, p2 = _arc_hypothesis(pts, cand, m, rand[s, h], prm, view, h)
             if not ok:
                 continue
             lo, hi, cnt = _walk(pts, beam, usable, prm.kind, p0, p1, p2, i, th,
@@ -625,6 +675,25 @@ def _detect(points, beam_index, prm, rng, available, labels, label_base, view=_N
     return _rows(pts, beam, prm, rng, avail, lab, label_base, view), lab
 
 
+def _merged_lines(pts, beam, line_rows, labels, avail, cfg):
+    """Line rows after growing and merging collinear pieces (:mod:`.merge`); ``labels`` and
+    ``avail`` follow."""
+    nl = line_rows.shape[0]
+    if nl == 0 or not cfg.line_merge.enabled:
+        return line_rows
+    groups = merge_lines(_inlier_lists(labels, 0, nl), pts, beam, avail, cfg)
+    if len(groups) == nl and all(g.shape[0] == k for g, k in
+                                 zip(groups, np.bincount(labels[labels >= 0], minlength=nl))):
+        return line_rows  # nothing grew or merged: keep the searches' rows as they are
+    rows = np.zeros((len(groups), _LINE_ROW))
+    labels[labels >= 0] = -1
+    for k, g in enumerate(groups):
+        rows[k] = _line_row(_line_tls(pts, g, float(cfg.noise_sigma_m)))
+        labels[g] = k
+        avail[g] = False
+    return rows
+
+
 def detect_lines(
     points: NDArray[np.float64],
     beam_index: NDArray[np.int64],
@@ -688,6 +757,7 @@ def detect_landmarks(
     labels = np.full(n, -1, dtype=np.int64)
     line_params, arc_params = search_params(cfg)
     line_rows = _rows(pts, beam, line_params, rng, avail, labels, 0)
+    line_rows = _merged_lines(pts, beam, line_rows, labels, avail, cfg)
     nl = line_rows.shape[0]
     view = _view(viewpoint, beam_step_rad)
     arc_rows = _rows(pts, beam, arc_params, rng, avail, labels, nl, view)

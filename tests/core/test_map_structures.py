@@ -1,0 +1,169 @@
+"""Map maintenance that fits the world (issue 11): one wall is one map line however many
+pieces foreground posts cut it into, and arcs of any radius that look like pillars."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from lru_core.association import LandmarkMap
+from lru_core.config.association import AssociationConfig
+from lru_core.config.landmarks import LandmarkConfig
+from lru_core.config.pipeline import PipelineConfig
+from lru_core.config.preprocess import PreprocessConfig
+from lru_core.landmarks import detect_landmarks
+from lru_core.landmarks.geometry import KIND_ARC
+from lru_core.landmarks.types import LandmarkKind, LandmarkSet
+from lru_core.preprocess import preprocess_scan
+from lru_core.scan_matching import ScanMatcher, ScanPrior
+from lru_core.types import default_rig
+from tests.helpers.scan_scenes import Pillar, Scene, Wall, render_scan, static_pose
+
+RIG = default_rig()
+H = RIG.scanners["horizontal"]
+STEP = np.deg2rad(1 / 6)
+
+
+def _posts_before_a_wall() -> Scene:
+    """A 20 m wall at 13 m behind a row of thin posts and two legs: it returns in ~10 pieces."""
+    posts = [Pillar(8.0, y, 0.05) for y in np.arange(-5.0, 5.1, 1.0)]
+    return Scene(posts + [Pillar(9.0, -2.0, 0.4), Pillar(9.5, 3.0, 0.3),
+                          Wall(13.0, -10.0, 13.0, 10.0)])
+
+
+def _detect(scene, seed, cfg=LandmarkConfig()):
+    scan = render_scan(scene, H, static_pose(), rng=np.random.default_rng(seed),
+                       mixed_pixel_prob=0.5)
+    pre = preprocess_scan(scan, H, PreprocessConfig(), "xy")
+    return pre, detect_landmarks(pre.points, pre.beam_index, cfg, np.random.default_rng(seed),
+                                 None, STEP)
+
+
+def test_a_wall_behind_posts_is_one_line_over_all_its_pieces():
+    pre, found = _detect(_posts_before_a_wall(), 0)
+    walls = [ln for ln in found.lines if abs(ln.offset - 13.0) < 0.05]
+    assert len(walls) == 1
+    wall = walls[0]
+    ys = pre.points[wall.inliers, 1]
+    # Its points come from pieces on both sides of both legs, over most of the visible wall.
+    assert ys.min() < -6.0 and ys.max() > 6.0
+    assert abs(np.rad2deg(wall.normal_angle)) < 0.1 and wall.rms < 0.01
+    # No post or leg point was taken into the wall.
+    assert np.all(pre.points[wall.inliers, 0] > 12.9)
+
+
+def test_merging_off_leaves_the_wall_in_pieces():
+    cfg = LandmarkConfig()
+    off = cfg.model_copy(update={"line_merge": cfg.line_merge.model_copy(update={"enabled": False})})
+    _, found = _detect(_posts_before_a_wall(), 0, off)
+    assert len([ln for ln in found.lines if abs(ln.offset - 13.0) < 0.05]) > 1
+
+
+def _matcher_yaws(cfg, scans=30):
+    matcher = ScanMatcher(cfg, RIG, "horizontal")
+    rng = np.random.default_rng(3)
+    yaws = []
+    for k in range(scans):
+        scan = render_scan(_posts_before_a_wall(), H, static_pose(), t0=0.04 * k, rng=rng,
+                           mixed_pixel_prob=0.5)
+        res = matcher.process(scan, ScanPrior(scan.t, np.zeros(3), np.zeros(3), converged=True))
+        if k and res.measurement is not None and 2 in res.measurement.angular_rows:
+            yaws.append(res.measurement.z[2])
+    return matcher, np.rad2deg(np.array(yaws))
+
+
+def test_one_map_line_per_wall_and_a_steady_yaw():
+    cfg = PipelineConfig()
+    matcher, yaws = _matcher_yaws(cfg)
+    lines = [lm for lm in matcher.map.landmarks if lm.kind is LandmarkKind.LINE]
+    assert len(lines) == 1 and abs(lines[0].geometry[2] - 13.0) < 0.02
+    assert len(yaws) >= 25
+    # The pieces no longer take turns on several map lines: the yaw scatters only by the
+    # noise of one fit over the whole wall (issue 11 measured 0.04° merged, 0.22° in pieces).
+    assert np.std(yaws) < 0.02 and np.abs(yaws).max() < 0.06
+
+
+def _line_set(rows):
+    rows = np.array(rows, dtype=float)
+    n = rows.shape[0]
+    from lru_core.landmarks.types import LineLandmark
+
+    lines = tuple(
+        LineLandmark(normal=r[:2], offset=float(r[2]), start=np.zeros(2), end=np.zeros(2),
+                     covariance=np.eye(2) * 1e-6, rms=0.005, inliers=np.arange(30) + 30 * k)
+        for k, r in enumerate(rows)
+    )
+    return LandmarkSet(lines=lines, arcs=(), labels=np.full(30 * n, -1),
+                       kinds=np.ones(n, dtype=np.int64), geometry=rows)
+
+
+def test_map_lines_that_are_one_wall_merge_over_their_points():
+    # Two map pieces of x = 13 (angles 0 and 0.5°), 1 m apart along it; and a parallel wall.
+    a = np.deg2rad(0.5)
+    rows = [
+        [1.0, 0.0, 13.0, 0.0, -1.0, -5.0, -1.0],
+        [np.cos(a), np.sin(a), 13.0 * np.cos(a), np.sin(a), -np.cos(a), 0.0, 4.0],
+        [1.0, 0.0, 14.0, 0.0, -1.0, -5.0, 5.0],
+    ]
+    m = LandmarkMap(AssociationConfig())
+    m.initialise(_line_set(rows), np.zeros(2))
+    assert len(m.landmarks) == 2
+    merged = next(lm for lm in m.landmarks if abs(lm.geometry[2] - 13.0) < 0.1)
+    g = merged.geometry
+    assert g[5] < -4.9 and g[6] > 3.9  # the extent spans both pieces
+    angle = np.rad2deg(np.arctan2(g[1], g[0]))
+    assert 0.0 < angle < 0.5 and merged.points == 60 and merged.id == 0
+
+
+@pytest.mark.parametrize("radius, x", [(0.12, 9.0), (0.5, 12.0), (1.0, 15.0), (4.0, 14.0)])
+def test_arcs_of_any_radius_are_found_with_their_radius(radius, x):
+    scene = Scene([Pillar(x, 0.5, radius), Wall(x + radius + 4.0, -12, x + radius + 4.0, 12)])
+    for seed in range(3):
+        _, found = _detect(scene, seed)
+        arcs = [a for a in found.arcs if np.hypot(*(a.centre - [x, 0.5])) < 0.1]
+        assert len(arcs) == 1, (seed, [(a.centre, a.radius) for a in found.arcs])
+        assert abs(arcs[0].radius - radius) < max(0.02, 0.02 * radius)
+        # No piece of the pillar was taken for a line.
+        assert not [ln for ln in found.lines if abs(ln.offset - (x - radius)) < 0.3]
+
+
+def test_a_box_corner_and_a_flat_face_are_not_pillars():
+    # A box 1.2 m × 0.8 m turned 40°: two faces meeting at a corner facing the scanner.
+    c, s = np.cos(np.deg2rad(40)), np.sin(np.deg2rad(40))
+    corner = np.array([9.0, 0.0])
+    u, v = np.array([c, s]), np.array([-s, c])
+    p1, p2 = corner + 0.6 * u, corner + 0.45 * v
+    scene = Scene([Wall(*corner, *p1), Wall(*corner, *p2), Wall(13.0, -8, 13.0, 8)])
+    for seed in range(4):
+        _, found = _detect(scene, seed)
+        assert not [a for a in found.arcs if np.hypot(*(a.centre - corner)) < 1.5], seed
+
+
+def test_a_map_pillar_keeps_a_running_radius_and_drops_if_it_is_unstable():
+    cfg = AssociationConfig()
+    m = LandmarkMap(cfg)
+    rows = np.array([[10.0, 0.0, 0.50, 0, 0, 0, 0], [10.0, 4.0, 0.30, 0, 0, 0, 0],
+                     [12.0, -3.0, 0.20, 0, 0, 0, 0]])
+    from lru_core.landmarks.types import ArcLandmark
+    from lru_core.association import Association
+
+    def arcs(radii):
+        g = rows.copy()
+        g[:, 2] = radii
+        a = tuple(ArcLandmark(centre=r[:2], radius=float(r[2]), covariance=np.eye(3) * 1e-6,
+                              rms=0.005, chord=1.0, inliers=np.arange(10) + 10 * k)
+                  for k, r in enumerate(g))
+        return LandmarkSet(lines=(), arcs=a, labels=np.full(30, -1),
+                           kinds=np.full(3, KIND_ARC, dtype=np.int64), geometry=g)
+
+    m.initialise(arcs(rows[:, 2]), np.zeros(2))
+    rng = np.random.default_rng(0)
+    for k in range(cfg.promote_after_scans + 2):
+        # Pillars 0 and 1 are seen with 1 cm radius noise; 2 swings by ±8 cm (a corner).
+        radii = rows[:, 2] + [0.52 - 0.50, *rng.normal(0, 0.01, 1), 0.08 * (-1) ** k]
+        dets = arcs(radii)
+        assoc = Association(tuple((i, i) for i in range(len(m.landmarks))), (), ())
+        m.update(dets, assoc, np.zeros(2), 0.0, 0.04 * k, converged=True)
+    assert len(m.landmarks) == 2
+    assert abs(m.landmarks[0].geometry[2] - 0.52) < 0.003  # the running mean, not the first
+    assert m.landmarks[1].radius_sd < 0.02
