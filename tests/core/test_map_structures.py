@@ -112,7 +112,7 @@ def test_map_lines_that_are_one_wall_merge_over_their_points():
     g = merged.geometry
     assert g[5] < -4.9 and g[6] > 3.9  # the extent spans both pieces
     angle = np.rad2deg(np.arctan2(g[1], g[0]))
-    assert 0.0 < angle < 0.5 and merged.points == 60 and merged.id == 0
+    assert abs(angle) < 0.5 and merged.points == 60 and merged.id == 0
 
 
 @pytest.mark.parametrize("radius, x", [(0.12, 9.0), (0.5, 12.0), (1.0, 15.0), (4.0, 14.0)])
@@ -128,10 +128,10 @@ def test_arcs_of_any_radius_are_found_with_their_radius(radius, x):
 
 
 def test_a_box_corner_and_a_flat_face_are_not_pillars():
-    # A box 1.2 m × 0.8 m turned 40°: two faces meeting at a corner facing the scanner.
-    c, s = np.cos(np.deg2rad(40)), np.sin(np.deg2rad(40))
+    # A box turned 40°: two faces (0.6 and 0.45 m) meet at the corner nearest the scanner.
+    a, b = np.deg2rad(40), np.deg2rad(50)
     corner = np.array([9.0, 0.0])
-    u, v = np.array([c, s]), np.array([-s, c])
+    u, v = np.array([np.cos(a), np.sin(a)]), np.array([np.cos(b), -np.sin(b)])
     p1, p2 = corner + 0.6 * u, corner + 0.45 * v
     scene = Scene([Wall(*corner, *p1), Wall(*corner, *p2), Wall(13.0, -8, 13.0, 8)])
     for seed in range(4):

@@ -69,7 +69,8 @@ def test_uniform_thesis_sampling_also_finds_the_single_pillar():
 
 def test_pillar_field_all_landmarks_and_uncertainties():
     _, found = _detect(pillar_field_scene(), 1)
-    assert len(found.arcs) == 3 and len(found.lines) == 3  # nlines = narcs = 3
+    # narcs = 3; the wall's pieces between the pillars are one line (issue 11).
+    assert len(found.arcs) == 3 and len(found.lines) == 1
     truth = np.array([[8.0, -2.5], [9.5, 1.0], [11.0, 3.5], [10.0, -5.5]])
     for arc in found.arcs:
         err = np.hypot(*(truth - arc.centre).T).min()
@@ -98,17 +99,18 @@ def test_person_beside_a_pillar_leaves_the_pillar():
     assert len(found.arcs) == 1 and np.hypot(*(found.arcs[0].centre - [9.5, 0.2])) < 0.03
 
 
-def test_collinear_wall_pieces_are_not_merged_across_clutter():
-    # A crate in front of the middle of the wall splits it into two segments.
+def test_collinear_wall_pieces_are_one_line_without_the_clutter_between():
+    # A crate in front of the middle of the wall splits it into two pieces: one physical
+    # line, so one landmark fitted over both, with no point from the occluded middle.
     crate = Wall(9.0, -0.6, 9.0, 0.6)
     scene = Scene([Wall(11.0, -3.0, 11.0, 3.0), crate])
     short_lines = CFG.line.model_copy(update={"min_inliers": 15})
     pre, found = _detect(scene, 0, CFG.model_copy(update={"line": short_lines}))
     walls = [ln for ln in found.lines if abs(ln.offset - 11.0) < 0.02]
-    assert len(walls) == 2
-    for ln in walls:
-        ys = pre.points[ln.inliers, 1]
-        assert ys.min() > 0.6 or ys.max() < -0.6  # none spans the occluded middle
+    assert len(walls) == 1
+    ys = pre.points[walls[0].inliers, 1]
+    assert ys.min() < -2.0 and ys.max() > 2.0
+    assert not np.any(np.abs(ys) < 0.6 * 11.0 / 9.0 - 0.05)  # none from the crate's shadow
 
 
 def test_detection_is_deterministic_for_a_seed():
