@@ -298,20 +298,36 @@ def _refine_line(pts, beam, usable, nx, ny, d, seed, prm):  # pragma: no cover -
         and res[6] <= prm.max_rms_m
     )
     if ok and prm.min_curvature_significance > 0.0:
-        ok = not _arc_piece(pts, idx, res[6], prm)
+        ok = not _arc_piece(pts, beam, usable, idx, prm)
     return ok, _line_row(res), idx
 
 
 @numba.njit(cache=True)
-def _arc_piece(pts, idx, rms, prm):  # pragma: no cover - compiled
-    """A line run that a circle within the arc bounds explains clearly better is a piece
-    of a large pillar (a monopile's side is straight within 2 cm over ~1 m), not a wall."""
-    n = idx.shape[0]
-    cx, cy, r, c_rms, cov, ok = _circle_fit(pts, idx, 3, 0.02, prm.noise_sigma_m)
+def _arc_piece(pts, beam, usable, idx, prm):  # pragma: no cover - compiled
+    """A line run that is a piece of a large pillar (a monopile's side is straight within
+    2 cm over ~1 m), not a wall: the circle fitted to it, followed along its contiguous run
+    beyond the line's band, explains those points clearly better than one line and has a
+    radius of at most twice the largest pillar's."""
+    th = prm.inlier_distance_m
+    sigma_floor = prm.noise_sigma_m
+    cx, cy, r, c_rms, cov, ok = _circle_fit(pts, idx, 3, 0.02, sigma_floor)
     if not ok or r > 2.0 * prm.max_radius_m:  # a 1 m piece fixes its radius only roughly
         return False
-    sigma2 = max(c_rms * c_rms * n / max(n - 3, 1), prm.noise_sigma_m * prm.noise_sigma_m)
-    return (rms * rms - c_rms * c_rms) * n / sigma2 >= prm.min_curvature_significance
+    s = _best_seed(pts, idx, KIND_ARC, cx, cy, r)
+    lo, hi, cnt = _walk(pts, beam, usable, KIND_ARC, cx, cy, r, s, th, prm.max_gap_points,
+                        prm.max_gap_m)
+    run = _run_inliers(pts, usable, KIND_ARC, cx, cy, r, lo, hi, th)
+    if run.shape[0] > idx.shape[0]:
+        cx, cy, r, c_rms, cov, ok = _circle_fit(pts, run, 3, 0.02, sigma_floor)
+        if not ok or r > 2.0 * prm.max_radius_m:
+            return False
+    else:
+        run = idx
+    n = run.shape[0]
+    ee_line, ee_corner = _line_and_corner_ee(pts, run, n)
+    ee_circle = c_rms * c_rms * n
+    sigma2 = max(ee_circle / max(n - 3, 1), sigma_floor * sigma_floor)
+    return (ee_line - ee_circle) / sigma2 >= prm.min_curvature_significance
 
 
 @numba.njit(cache=True)
