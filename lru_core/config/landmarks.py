@@ -59,9 +59,23 @@ class LineMergeConfig(StrictModel):
         gt=0.0,
         le=30.0,
         description=(
-            "Largest difference of two pieces' normals to merge them, deg. Pieces of ~30 "
-            "points have σ ≈ 0.5° each; the joint fit's RMS and offset_m decide the rest."
+            "Largest difference of two pieces' normals to merge them, deg (a cap on the "
+            "statistical tolerance below). Pieces of ~30 points have σ ≈ 0.5° each; the "
+            "joint fit's RMS and offset_m decide the rest."
         ),
+    )
+    angle_sigmas: float = Field(
+        3.0,
+        gt=0.0,
+        description=(
+            "Two pieces' normals must also agree within this many standard deviations of "
+            "their angle difference (from each piece's residuals and length), but never "
+            "tighter than angle_floor_deg: dense pieces of two walls meeting at 1.4° stay "
+            "two lines."
+        ),
+    )
+    angle_floor_deg: float = Field(
+        0.3, gt=0.0, description="Smallest angle tolerance of a merge, deg."
     )
     offset_m: float = Field(
         0.02,

@@ -9,7 +9,8 @@ every scan and the laser yaw gets that scatter as noise. So after the line searc
    (within ``inlier_distance_m``), in contiguous runs of at least ``min_piece_points`` beams,
    no farther than ``gap_m`` along the line from what it already holds; then it is refit over
    the union. This finds the pieces the ``max_count`` searches never got to.
-2. **Merge.** Two lines whose normals differ by at most ``angle_deg``, whose pieces sit within
+2. **Merge.** Two lines whose normals agree within ``angle_sigmas`` of their own angle
+   uncertainty (at least ``angle_floor_deg``, at most ``angle_deg``), whose pieces sit within
    ``offset_m`` of the line fitted over both, and whose extents are at most ``gap_m`` apart
    along it, become one line, refit over the union of their points (total least squares),
    if that fit's RMS still passes ``max_rms_m``.
@@ -87,12 +88,25 @@ def grow_line(
     return group
 
 
+def _angle_variance(p: NDArray[np.float64], rms: float, sigma_floor: float) -> float:
+    """Variance of a TLS line's normal angle from its points' spread along it, rad²."""
+    q = p - p.mean(axis=0)
+    spread = float(np.sum(np.square(q @ np.linalg.eigh(q.T @ q)[1][:, 1])))
+    return max(rms, sigma_floor) ** 2 / max(spread, 1e-12)
+
+
 def _mergeable(a: NDArray[np.int64], b: NDArray[np.int64], pts: NDArray[np.float64],
                cfg: LandmarkConfig) -> bool:
     mcfg = cfg.line_merge
-    na, da, _ = _tls(pts[a])
-    nb, db, _ = _tls(pts[b])
-    if abs(float(na @ nb)) < np.cos(np.deg2rad(mcfg.angle_deg)):
+    na, _, rms_a = _tls(pts[a])
+    nb, _, rms_b = _tls(pts[b])
+    # The normals must agree within their own uncertainty (two walls of a room meeting at
+    # 1.4° are two lines, however close), floored and capped in degrees.
+    sd = np.sqrt(_angle_variance(pts[a], rms_a, cfg.noise_sigma_m)
+                 + _angle_variance(pts[b], rms_b, cfg.noise_sigma_m))
+    tol = min(np.deg2rad(mcfg.angle_deg),
+              max(np.deg2rad(mcfg.angle_floor_deg), mcfg.angle_sigmas * sd))
+    if np.arccos(min(abs(float(na @ nb)), 1.0)) > tol:
         return False
     union = np.union1d(a, b)
     n, d, rms = _tls(pts[union])

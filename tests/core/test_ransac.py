@@ -83,10 +83,14 @@ def test_pillar_field_all_landmarks_and_uncertainties():
 
 
 @pytest.mark.parametrize("heading", [0.0, np.pi / 2, np.pi / 4, 2.0])
-def test_a_walking_person_is_not_taken_for_an_arc(heading):
+def test_a_walking_persons_legs_are_not_taken_for_arcs(heading):
+    # Legs (r 0.07 m) are below the smallest pillar radius. A torso is an arc of 0.1–0.3 m,
+    # within the radius bounds since they cover real legs (0.1–5 m): it is kept out of the
+    # map by the map's consistency over scans instead
+    # (tests/core/test_association.py::test_a_walking_person_never_joins_the_map).
     for k, phase in enumerate(np.linspace(0, 2 * np.pi, 8, endpoint=False)):
         scene = Scene(walking_person(9.0, 1.0, phase, heading) + [Wall(12.0, -6, 12.0, 6)])
-        for legs_only in (False, True):
+        for legs_only in (True,):
             objs = [o for o in scene.objects if not (legs_only and isinstance(o, EllipticPrism))]
             _, found = _detect(Scene(objs), k)
             near = [a for a in found.arcs if np.hypot(*(a.centre - [9.0, 1.0])) < 0.8]
