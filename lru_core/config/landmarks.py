@@ -130,7 +130,16 @@ class ArcRansacConfig(StrictModel):
     max_radius_m: float = Field(
         5.0, gt=0.0, description="Largest pillar radius (maxRadius), m: a 10 m monopile."
     )
-    max_count: int = Field(3, ge=0, le=50, description="Arcs searched per scan (narcs).")
+    max_count: int = Field(
+        6,
+        ge=0,
+        le=50,
+        description=(
+            "Arcs searched per scan (narcs). The thesis's 3 (config/thesis.toml) let a scene "
+            "with more pillars find a different three each scan, so pillars flickered in and "
+            "out of the match; 6 covers a jacket's legs. A search that finds nothing ends them."
+        ),
+    )
     hypothesis_radius_slack_m: float = Field(
         0.08,
         ge=0.0,

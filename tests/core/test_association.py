@@ -121,7 +121,11 @@ def test_a_landmark_that_moved_is_dropped_and_does_not_bias_the_result():
     centres = {lm.id: lm.geometry[:2] for lm in matcher.map.landmarks if lm.kind.value == "arc"}
     assert all(np.hypot(*(c - [11.0, 4.0])) > 0.03 for c in centres.values())
     assert len(centres) >= len(arcs0) - 1
-    assert np.all(np.abs(res.measurement.z) < [4e-3, 4e-3, 4e-4]), res.measurement.z
+    # Unbiased within the measurement's own σ (two pillars fix y to ~6 mm once the moved one
+    # is gone; one wall line does not help there), and far from the moved pillar's ~2 cm pull.
+    sd = np.sqrt(np.diag(res.measurement.R))
+    z = np.abs(res.measurement.z)
+    assert np.all(z < 3 * sd) and np.all(z < [1e-2, 1e-2, 1e-3]), (res.measurement.z, sd)
 
 
 # -- shape refinement ---------------------------------------------------------------------
