@@ -53,7 +53,14 @@ class LineMergeConfig(StrictModel):
     grow over the free collinear pieces of their wall, and collinear lines are merged and
     refit over the union of their points."""
 
-    enabled: bool = Field(True, description="Grow and merge collinear line pieces.")
+    enabled: bool = Field(
+        False,
+        description=(
+            "Grow and merge collinear line pieces in detection. Off by default: on, the sled "
+            "cases ss3/ss4 lose their sway (p95 0.9 → 2.7 cm, `lru evaluate --duration 10 "
+            "--no-thesis`) while the population gains little; see the README."
+        ),
+    )
     angle_deg: float = Field(
         2.0,
         gt=0.0,

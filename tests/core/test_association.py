@@ -6,6 +6,7 @@ import numpy as np
 
 from lru_core.association import Association, LandmarkMap, transform_geometry
 from lru_core.config.association import AssociationConfig
+from lru_core.config.landmarks import LandmarkConfig
 from lru_core.config.pipeline import PipelineConfig
 from lru_core.icp import align_to_landmarks
 from lru_core.landmarks.types import ArcLandmark, LandmarkSet, LineLandmark
@@ -18,8 +19,13 @@ H = RIG.scanners["horizontal"]
 CFG = PipelineConfig()
 
 
+MERGING = LandmarkConfig().model_copy(
+    update={"line_merge": LandmarkConfig().line_merge.model_copy(update={"enabled": True})})
+"""The wall comes back as one detected line, as the map keeps it (merging is off by default)."""
+
+
 def _detections(scene, seed=0):
-    return detect(_scan(scene, seed=seed), seed=seed)[1]
+    return detect(_scan(scene, seed=seed), seed=seed, landmarks=MERGING)[1]
 
 
 def test_gated_one_to_one_association():

@@ -31,7 +31,12 @@ def _posts_before_a_wall() -> Scene:
                           Wall(13.0, -10.0, 13.0, 10.0)])
 
 
-def _detect(scene, seed, cfg=LandmarkConfig()):
+MERGING = LandmarkConfig().model_copy(
+    update={"line_merge": LandmarkConfig().line_merge.model_copy(update={"enabled": True})})
+"""Merging in detection is off by default (it costs the sled cases their sway; README)."""
+
+
+def _detect(scene, seed, cfg=MERGING):
     scan = render_scan(scene, H, static_pose(), rng=np.random.default_rng(seed),
                        mixed_pixel_prob=0.5)
     pre = preprocess_scan(scan, H, PreprocessConfig(), "xy")
@@ -53,9 +58,7 @@ def test_a_wall_behind_posts_is_one_line_over_all_its_pieces():
 
 
 def test_merging_off_leaves_the_wall_in_pieces():
-    cfg = LandmarkConfig()
-    off = cfg.model_copy(update={"line_merge": cfg.line_merge.model_copy(update={"enabled": False})})
-    _, found = _detect(_posts_before_a_wall(), 0, off)
+    _, found = _detect(_posts_before_a_wall(), 0, LandmarkConfig())
     assert len([ln for ln in found.lines if abs(ln.offset - 13.0) < 0.05]) > 1
 
 
@@ -73,7 +76,7 @@ def _matcher_yaws(cfg, scans=30):
 
 
 def test_one_map_line_per_wall_and_a_steady_yaw():
-    cfg = PipelineConfig()
+    cfg = PipelineConfig().model_copy(update={"landmarks": MERGING})
     matcher, yaws = _matcher_yaws(cfg)
     lines = [lm for lm in matcher.map.landmarks if lm.kind is LandmarkKind.LINE]
     assert len(lines) == 1 and abs(lines[0].geometry[2] - 13.0) < 0.02
