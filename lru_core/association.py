@@ -291,6 +291,30 @@ class _Candidate:
     """Lines: points of its latest sighting."""
 
 
+def _joint_line(la: MapLandmark, lb: MapLandmark) -> NDArray[np.float64]:
+    """Line geometry fitted over the moments of two map lines' points, each line standing
+    for its point count spread evenly over its extent; the extent spans both."""
+    weights, means, scatter = [], [], np.zeros((2, 2))
+    for lm in (la, lb):
+        g = lm.geometry
+        w = max(lm.points, 2.0)
+        mid = 0.5 * (g[S_MIN] + g[S_MAX])
+        length = g[S_MAX] - g[S_MIN]
+        weights.append(w)
+        means.append(g[OFFSET] * g[NORMAL] + mid * g[TANGENT])
+        scatter += w * length**2 / 12.0 * np.outer(g[TANGENT], g[TANGENT])
+    centre = (weights[0] * means[0] + weights[1] * means[1]) / sum(weights)
+    for w, m in zip(weights, means):
+        scatter += w * np.outer(m - centre, m - centre)
+    n = np.linalg.eigh(scatter)[1][:, 0]
+    d = float(n @ centre)
+    if d < 0.0:
+        n, d = -n, -d
+    t = np.array([n[1], -n[0]])
+    s = [float(t @ e) for lm in (la, lb) for e in segment_ends(lm.geometry)]
+    return np.array([n[0], n[1], d, t[0], t[1], min(s), max(s)])
+
+
 class LandmarkMap:
     """The per-scanner landmark map in L and its association logic."""
 
@@ -566,53 +590,55 @@ class LandmarkMap:
         """Map lines that are one physical line (``line_merge_*``) become one, fitted over
         the moments of both lines' points (each line stands for its point count spread
         evenly over its extent); it keeps the older id."""
-        cfg = self.cfg
-        cos_gate = np.cos(np.deg2rad(cfg.line_merge_angle_deg))
         merged = True
         while merged:
             merged = False
             lines = [k for k, lm in enumerate(self.landmarks) if lm.kind is LandmarkKind.LINE]
             for a_pos, a in enumerate(lines):
                 for b in lines[a_pos + 1:]:
-                    ga, gb = self.landmarks[a].geometry, self.landmarks[b].geometry
-                    if float(ga[NORMAL] @ gb[NORMAL]) < cos_gate:
-                        continue
-                    if abs(ga[OFFSET] - gb[OFFSET]) > cfg.line_merge_offset_m:
-                        continue
-                    sb = sorted(float(ga[TANGENT] @ e) for e in segment_ends(gb))
-                    if max(sb[0], ga[S_MIN]) - min(sb[1], ga[S_MAX]) > cfg.line_merge_gap_m:
-                        continue
-                    self._join_lines(a, b)
-                    merged = True
-                    break
+                    joint = self._collinear_join(self.landmarks[a], self.landmarks[b])
+                    if joint is not None:
+                        self._replace_by_join(a, b, joint)
+                        merged = True
+                        break
                 if merged:
                     break
 
-    def _join_lines(self, a: int, b: int) -> None:
+    def _collinear_join(self, la: MapLandmark, lb: MapLandmark) -> NDArray[np.float64] | None:
+        """The geometry of ``la`` and ``lb`` fitted as one line, or None when they are not
+        one physical line: their normals differ by more than their own angle uncertainty
+        allows, an end of either lies off the joint line, or the gap between them is too
+        long."""
+        cfg = self.cfg
+        ga, gb = la.geometry, lb.geometry
+        # Two walls of a room meeting at 1.4°, each well measured, are two lines however
+        # close their offsets: the angle tolerance is statistical, floored and capped.
+        angle_sd = np.sqrt(la.covariance[0, 0] + lb.covariance[0, 0])
+        tolerance = min(np.deg2rad(cfg.line_merge_angle_deg),
+                        max(np.deg2rad(cfg.line_merge_angle_floor_deg),
+                            cfg.line_merge_angle_sigmas * angle_sd))
+        if np.arccos(min(abs(float(ga[NORMAL] @ gb[NORMAL])), 1.0)) > tolerance:
+            return None
+        if abs(ga[OFFSET] - gb[OFFSET]) > cfg.line_merge_offset_m:
+            return None
+        sb = sorted(float(ga[TANGENT] @ e) for e in segment_ends(gb))
+        if max(sb[0], ga[S_MIN]) - min(sb[1], ga[S_MAX]) > cfg.line_merge_gap_m:
+            return None
+        joint = _joint_line(la, lb)
+        n, d = joint[NORMAL], joint[OFFSET]
+        ends = [e for g in (ga, gb) for e in segment_ends(g)]
+        if max(abs(float(n @ e) - d) for e in ends) > cfg.line_merge_offset_m:
+            return None
+        return joint
+
+    def _replace_by_join(self, a: int, b: int, joint: NDArray[np.float64]) -> None:
         la, lb = self.landmarks[a], self.landmarks[b]
-        weights, means, scatter = [], [], np.zeros((2, 2))
-        for lm in (la, lb):
-            g = lm.geometry
-            w = max(lm.points, 2.0)
-            mid = 0.5 * (g[S_MIN] + g[S_MAX])
-            length = g[S_MAX] - g[S_MIN]
-            weights.append(w)
-            means.append(g[OFFSET] * g[NORMAL] + mid * g[TANGENT])
-            scatter += w * length**2 / 12.0 * np.outer(g[TANGENT], g[TANGENT])
-        total = sum(weights)
-        centre = (weights[0] * means[0] + weights[1] * means[1]) / total
-        for w, m in zip(weights, means):
-            scatter += w * np.outer(m - centre, m - centre)
-        n = np.linalg.eigh(scatter)[1][:, 0]
-        d = float(n @ centre)
-        if d < 0.0:
-            n, d = -n, -d
-        t = np.array([n[1], -n[0]])
-        ends = [e for lm in (la, lb) for e in segment_ends(lm.geometry)]
-        s = [float(t @ e) for e in ends]
         keep, gone = (la, lb) if la.id < lb.id else (lb, la)
-        keep.geometry = np.array([n[0], n[1], d, t[0], t[1], min(s), max(s)])
-        keep.points = total
+        keep.geometry = joint
+        # Information adds (conservative: the longer baseline of the union is not credited).
+        keep.covariance = np.linalg.inv(np.linalg.inv(la.covariance)
+                                        + np.linalg.inv(lb.covariance))
+        keep.points = max(la.points, 2.0) + max(lb.points, 2.0)
         keep.from_reference = la.from_reference or lb.from_reference
         keep.hits = max(la.hits, lb.hits)
         self.landmarks.remove(gone)

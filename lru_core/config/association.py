@@ -51,10 +51,24 @@ class AssociationConfig(StrictModel):
         gt=0.0,
         le=30.0,
         description=(
-            "Two map lines whose normals differ by at most this, offsets by at most "
-            "line_merge_offset_m and extents by a gap of at most line_merge_gap_m are one "
-            "physical line and are merged (their points' moments added), deg."
+            "Largest difference of two map lines' normals to merge them, deg (a cap on the "
+            "statistical tolerance below). Lines that also pass it, whose ends all lie within "
+            "line_merge_offset_m of the line fitted over both and whose extents are at most "
+            "line_merge_gap_m apart, are one physical line and are merged (their points' "
+            "moments added)."
         ),
+    )
+    line_merge_angle_sigmas: float = Field(
+        3.0,
+        gt=0.0,
+        description=(
+            "Two map lines' normals must also agree within this many standard deviations of "
+            "their angle difference (from each line's covariance), but never tighter than "
+            "line_merge_angle_floor_deg: two well-measured walls meeting at 1.4° stay two."
+        ),
+    )
+    line_merge_angle_floor_deg: float = Field(
+        0.3, gt=0.0, description="Smallest angle tolerance of a map-line merge, deg."
     )
     line_merge_offset_m: float = Field(
         0.03, gt=0.0, description="Max offset difference of two map lines to merge them, m."

@@ -86,14 +86,16 @@ def test_one_map_line_per_wall_and_a_steady_yaw():
     assert np.std(yaws) < 0.02 and np.abs(yaws).max() < 0.06
 
 
-def _line_set(rows):
+def _line_set(rows, angle_sd_deg=0.5):
+    """Map-line detections of 30 points each; a ~30-point piece's normal angle has σ ≈ 0.5°."""
     rows = np.array(rows, dtype=float)
+    covariance = np.diag([np.deg2rad(angle_sd_deg) ** 2, 1e-6])
     n = rows.shape[0]
     from lru_core.landmarks.types import LineLandmark
 
     lines = tuple(
         LineLandmark(normal=r[:2], offset=float(r[2]), start=np.zeros(2), end=np.zeros(2),
-                     covariance=np.eye(2) * 1e-6, rms=0.005, inliers=np.arange(30) + 30 * k)
+                     covariance=covariance, rms=0.005, inliers=np.arange(30) + 30 * k)
         for k, r in enumerate(rows)
     )
     return LandmarkSet(lines=lines, arcs=(), labels=np.full(30 * n, -1),
@@ -116,6 +118,25 @@ def test_map_lines_that_are_one_wall_merge_over_their_points():
     assert g[5] < -4.9 and g[6] > 3.9  # the extent spans both pieces
     angle = np.rad2deg(np.arctan2(g[1], g[0]))
     assert abs(angle) < 0.5 and merged.points == 60 and merged.id == 0
+    # Information adds: the merged line's angle is better known than either piece's.
+    assert merged.covariance[0, 0] < np.deg2rad(0.5) ** 2 / 1.9
+
+
+def test_two_well_measured_walls_meeting_at_a_small_angle_stay_two_map_lines():
+    # The real LMS511 room: two dense walls meet at 1.4° with offsets 2 cm apart. Merged,
+    # neither fits and the laser yaw is biased by ~0.1° (5σ).
+    a = np.deg2rad(1.4)
+    rows = [
+        [1.0, 0.0, 1.0, 0.0, -1.0, -2.0, 0.0],
+        [np.cos(a), np.sin(a), 1.02, np.sin(a), -np.cos(a), 0.0, 2.0],
+    ]
+    m = LandmarkMap(AssociationConfig())
+    m.initialise(_line_set(rows, angle_sd_deg=0.05), np.zeros(2))
+    assert len(m.landmarks) == 2
+    # The same pair measured as coarsely as short pieces would be one line.
+    m = LandmarkMap(AssociationConfig())
+    m.initialise(_line_set(rows, angle_sd_deg=0.5), np.zeros(2))
+    assert len(m.landmarks) == 1
 
 
 @pytest.mark.parametrize("radius, x", [(0.12, 9.0), (0.5, 12.0), (1.0, 15.0), (4.0, 14.0)])

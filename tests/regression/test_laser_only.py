@@ -60,10 +60,8 @@ def test_real_capture_replays_laser_only_x_y_yaw(capture_recording, tmp_path, ca
     for r in settled:
         assert r["unmeasured"] == "z roll pitch"
         assert float(r["z"]) == float(r["roll"]) == float(r["pitch"]) == 0.0
-    # The scanner stood still: x, y and yaw stay put, within their σ. (x wanders 8.9 mm, at
-    # 1.3σ, since arcs of 0.1–5 m also take this room's round objects; it was 5 mm with the
-    # thesis's 0.15–0.20 m band.)
-    for axis, limit in (("x", 0.01), ("y", 0.01), ("yaw", 0.3)):
+    # The scanner stood still: x, y and yaw stay put, within their σ.
+    for axis, limit in (("x", 0.005), ("y", 0.005), ("yaw", 0.2)):
         values = np.array([float(r[axis]) for r in settled])
         sigma = np.array([float(r[f"sigma_{axis}"]) for r in settled])
         assert np.abs(values).max() < limit, axis
