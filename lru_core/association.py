@@ -56,6 +56,10 @@ class MapLandmark:
     """Sightings averaged into its geometry by shape refinement (its creation counts)."""
     points: float = 0.0
     """Lines: how many points the line was built from (weights a merge of two map lines)."""
+    viewpoint: NDArray[np.float64] | None = None
+    """Arcs: the scanner's position in L when the landmark was made, m (2,). Its centre and
+    radius were fitted together from that side, so the radius moves the centre along that
+    ray (see :meth:`LandmarkMap._observe_radius`)."""
     radius_sightings: int = 1
     """Arcs: detected radii averaged into its radius (its creation counts)."""
     radius_mean: float = float("nan")
@@ -329,12 +333,14 @@ class LandmarkMap:
 
     # -- building ----------------------------------------------------------------------
     def _add(
-        self, kind, geometry, covariance, from_reference: bool, points: float = 0.0
+        self, kind, geometry, covariance, from_reference: bool, viewpoint: NDArray[np.float64],
+        points: float = 0.0,
     ) -> MapLandmark:
         lm = MapLandmark(self._next_id, kind, geometry, covariance, from_reference,
                          points=points)
         if kind is LandmarkKind.ARC:
             lm.radius_mean = float(geometry[RADIUS])
+            lm.viewpoint = np.array(viewpoint[:2], dtype=float)
         self._next_id += 1
         self.landmarks.append(lm)
         self._arrays = None
@@ -352,7 +358,8 @@ class LandmarkMap:
             float(angle),
         )
         for det, row in zip(detections.all, rows):
-            self._add(det.kind, row.copy(), det.covariance, True, float(len(det.inliers)))
+            self._add(det.kind, row.copy(), det.covariance, True, translation,
+                      float(len(det.inliers)))
         self._merge_lines()
 
     def shift(self, delta: NDArray[np.float64]) -> None:
@@ -362,6 +369,8 @@ class LandmarkMap:
             g = item.geometry.copy()
             if item.kind is LandmarkKind.ARC:
                 g[CENTRE] += d
+                if isinstance(item, MapLandmark) and item.viewpoint is not None:
+                    item.viewpoint = item.viewpoint + d
             else:
                 g[OFFSET] += float(g[NORMAL] @ d)
                 along = float(g[TANGENT] @ d)
@@ -509,7 +518,7 @@ class LandmarkMap:
             if c.count >= self.cfg.promote_after_scans and room:
                 self._candidates.remove(c)
                 if not self._duplicates_map(c):
-                    self._add(c.kind, c.geometry, c.covariance, False, c.points)
+                    self._add(c.kind, c.geometry, c.covariance, False, translation, c.points)
                     self._merge_lines()
 
     def refine_shape(
@@ -556,7 +565,13 @@ class LandmarkMap:
 
     def _observe_radius(self, lm: MapLandmark, radius: float) -> None:
         """One more detected radius of map pillar ``lm``: Welford scatter, and the map radius
-        becomes the running mean (window ``arc_radius_window_scans``)."""
+        becomes the running mean (window ``arc_radius_window_scans``).
+
+        A circle fitted to one side fixes that side's surface far better than its centre or
+        radius, which trade off along the viewing ray. So a changed radius moves the centre
+        along the ray from where the landmark was made, and the surface seen then stays put;
+        moving the radius alone would move that surface and bias the pose (sines case: sway
+        p95 1.7 → 4.1 cm)."""
         lm.radius_sightings += 1
         n = lm.radius_sightings
         gain = 1.0 / min(n, self.cfg.arc_radius_window_scans)
@@ -564,6 +579,11 @@ class LandmarkMap:
         lm.radius_mean += gain * delta
         lm.radius_m2 += delta * (radius - lm.radius_mean)
         g = lm.geometry.copy()
+        change = lm.radius_mean - g[RADIUS]
+        ray = g[CENTRE] - lm.viewpoint
+        distance = float(np.hypot(*ray))
+        if distance > 0.0:
+            g[CENTRE] += change * ray / distance
         g[RADIUS] = lm.radius_mean
         lm.geometry = g
         self._arrays = None

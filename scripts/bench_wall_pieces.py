@@ -1,5 +1,9 @@
 """The laser yaw's scatter on a wall behind posts, with line merging on and off (issue 11).
 
+Settings: the default (collinear map lines merged; detection keeps RANSAC's pieces), merging in
+detection too (`landmarks.line_merge.enabled`), and no merging at all with 3 or 10 line
+searches.
+
 A 20 m wall at 13 m behind eleven thin posts and two legs returns in ~10 pieces. A static body,
 so every measured yaw is error. Prints, per setting, the number of map lines, the sd and the
 largest |yaw| over the scans (deterministic: seeded scans, no timing).
@@ -56,8 +60,11 @@ def main() -> int:
     pieces = base.model_copy(update={"association": base.association.model_copy(
         update={"line_merge_angle_deg": 1e-6})})
     no_merge = lm.line_merge.model_copy(update={"enabled": False})
+    detection_merge = lm.line_merge.model_copy(update={"enabled": True})
     settings = {
-        "merged (default)": base,
+        "map merging (default)": base,
+        "detection and map merging": base.model_copy(update={"landmarks": lm.model_copy(
+            update={"line_merge": detection_merge})}),
         "pieces, line.max_count 3": pieces.model_copy(update={"landmarks": lm.model_copy(
             update={"line_merge": no_merge})}),
         "pieces, line.max_count 10": pieces.model_copy(update={"landmarks": lm.model_copy(

@@ -189,5 +189,9 @@ def test_a_map_pillar_keeps_a_running_radius_and_drops_if_it_is_unstable():
         assoc = Association(tuple((i, i) for i in range(len(m.landmarks))), (), ())
         m.update(dets, assoc, np.zeros(2), 0.0, 0.04 * k, converged=True)
     assert len(m.landmarks) == 2
-    assert abs(m.landmarks[0].geometry[2] - 0.52) < 0.003  # the running mean, not the first
+    g = m.landmarks[0].geometry
+    assert abs(g[2] - 0.52) < 0.003  # the running mean, not the first
+    # The side the reference scan saw stays where it was seen: the centre moved back along
+    # the ray from the scanner by as much as the radius grew.
+    assert abs((g[0] - g[2]) - 9.5) < 1e-9 and g[1] == 0.0
     assert m.landmarks[1].radius_sd < 0.02
