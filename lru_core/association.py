@@ -54,6 +54,24 @@ class MapLandmark:
     """Consecutive converged scans in which its points sat off its geometry."""
     refinements: int = 1
     """Sightings averaged into its geometry by shape refinement (its creation counts)."""
+    points: float = 0.0
+    """Lines: how many points the line was built from (weights a merge of two map lines)."""
+    viewpoint: NDArray[np.float64] | None = None
+    """Arcs: the scanner's position in L when the landmark was made, m (2,). Its centre and
+    radius were fitted together from that side, so the radius moves the centre along that
+    ray (see :meth:`LandmarkMap._observe_radius`)."""
+    radius_sightings: int = 1
+    """Arcs: detected radii averaged into its radius (its creation counts)."""
+    radius_mean: float = float("nan")
+    """Arcs: running mean of the detected radius, m (the map radius)."""
+    radius_m2: float = 0.0
+    """Arcs: sum of squared deviations of the detected radii (Welford), m²."""
+
+    @property
+    def radius_sd(self) -> float:
+        """Arcs: scatter of the detected radius over scans, m (nan before 2 sightings)."""
+        n = self.radius_sightings
+        return float(np.sqrt(self.radius_m2 / (n - 1))) if n > 1 else float("nan")
 
 
 @dataclass(frozen=True)
@@ -108,10 +126,11 @@ def transform_geometry(geom, kinds, tx, ty, phi):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def _cost_matrix(rows, kinds, mgeom, mkinds, arc_gate, radius_gate, cos_gate, angle_gate,
-                 offset_gate, margin):  # pragma: no cover - compiled
+def _cost_matrix(rows, kinds, mgeom, mkinds, arc_gate, radius_gate, radius_fraction, cos_gate,
+                 angle_gate, offset_gate, margin):  # pragma: no cover - compiled
     """Normalised association costs (D, K); inf outside the gates, ≤ 1 is a candidate pair.
-    Lines add up to 0.5 for poor overlap of their extents."""
+    Lines add up to 0.5 for poor overlap of their extents. The radius gate is
+    ``max(radius_gate, radius_fraction · r_map)``."""
     nd = rows.shape[0]
     nm = mgeom.shape[0]
     cost = np.full((nd, nm), np.inf)
@@ -122,7 +141,7 @@ def _cost_matrix(rows, kinds, mgeom, mkinds, arc_gate, radius_gate, cos_gate, an
                 continue
             g = mgeom[j]
             if kinds[i] == KIND_ARC:
-                if abs(r[RADIUS] - g[RADIUS]) > radius_gate:
+                if abs(r[RADIUS] - g[RADIUS]) > max(radius_gate, radius_fraction * g[RADIUS]):
                     continue
                 d2 = (r[CX] - g[CX]) ** 2 + (r[CY] - g[CY]) ** 2
                 cost[i, j] = d2 / (arc_gate * arc_gate)
@@ -272,6 +291,32 @@ class _Candidate:
     covariance: NDArray[np.float64]
     count: int = 1
     last_scan: int = 0
+    points: float = 0.0
+    """Lines: points of its latest sighting."""
+
+
+def _joint_line(la: MapLandmark, lb: MapLandmark) -> NDArray[np.float64]:
+    """Line geometry fitted over the moments of two map lines' points, each line standing
+    for its point count spread evenly over its extent; the extent spans both."""
+    weights, means, scatter = [], [], np.zeros((2, 2))
+    for lm in (la, lb):
+        g = lm.geometry
+        w = max(lm.points, 2.0)
+        mid = 0.5 * (g[S_MIN] + g[S_MAX])
+        length = g[S_MAX] - g[S_MIN]
+        weights.append(w)
+        means.append(g[OFFSET] * g[NORMAL] + mid * g[TANGENT])
+        scatter += w * length**2 / 12.0 * np.outer(g[TANGENT], g[TANGENT])
+    centre = (weights[0] * means[0] + weights[1] * means[1]) / sum(weights)
+    for w, m in zip(weights, means):
+        scatter += w * np.outer(m - centre, m - centre)
+    n = np.linalg.eigh(scatter)[1][:, 0]
+    d = float(n @ centre)
+    if d < 0.0:
+        n, d = -n, -d
+    t = np.array([n[1], -n[0]])
+    s = [float(t @ e) for lm in (la, lb) for e in segment_ends(lm.geometry)]
+    return np.array([n[0], n[1], d, t[0], t[1], min(s), max(s)])
 
 
 class LandmarkMap:
@@ -287,8 +332,15 @@ class LandmarkMap:
         self._cos_gate = np.cos(np.deg2rad(cfg.line_angle_gate_deg))
 
     # -- building ----------------------------------------------------------------------
-    def _add(self, kind, geometry, covariance, from_reference: bool) -> MapLandmark:
-        lm = MapLandmark(self._next_id, kind, geometry, covariance, from_reference)
+    def _add(
+        self, kind, geometry, covariance, from_reference: bool, viewpoint: NDArray[np.float64],
+        points: float = 0.0,
+    ) -> MapLandmark:
+        lm = MapLandmark(self._next_id, kind, geometry, covariance, from_reference,
+                         points=points)
+        if kind is LandmarkKind.ARC:
+            lm.radius_mean = float(geometry[RADIUS])
+            lm.viewpoint = np.array(viewpoint[:2], dtype=float)
         self._next_id += 1
         self.landmarks.append(lm)
         self._arrays = None
@@ -306,7 +358,9 @@ class LandmarkMap:
             float(angle),
         )
         for det, row in zip(detections.all, rows):
-            self._add(det.kind, row.copy(), det.covariance, True)
+            self._add(det.kind, row.copy(), det.covariance, True, translation,
+                      float(len(det.inliers)))
+        self._merge_lines()
 
     def shift(self, delta: NDArray[np.float64]) -> None:
         """Move every landmark (and candidate) by ``delta`` (2,) in L's plane axes, m."""
@@ -315,6 +369,8 @@ class LandmarkMap:
             g = item.geometry.copy()
             if item.kind is LandmarkKind.ARC:
                 g[CENTRE] += d
+                if isinstance(item, MapLandmark) and item.viewpoint is not None:
+                    item.viewpoint = item.viewpoint + d
             else:
                 g[OFFSET] += float(g[NORMAL] @ d)
                 along = float(g[TANGENT] @ d)
@@ -368,7 +424,8 @@ class LandmarkMap:
         if nd and geom.shape[0]:
             cost = _cost_matrix(
                 rows, detections.kinds, geom, kinds, cfg.arc_gate_m, cfg.arc_radius_gate_m,
-                self._cos_gate, np.deg2rad(cfg.line_angle_gate_deg), cfg.line_offset_gate_m,
+                cfg.arc_radius_gate_fraction, self._cos_gate,
+                np.deg2rad(cfg.line_angle_gate_deg), cfg.line_offset_gate_m,
                 cfg.line_extent_margin_m,
             )
             ii, jj = np.nonzero(cost <= 1.5)
@@ -420,13 +477,17 @@ class LandmarkMap:
             labels = detections.labels
             counts = np.bincount(labels[labels >= 0], minlength=rows.shape[0]).astype(float)
             self.refine_shape(rows, association.pairs, counts, np.asarray(translation))
-        seen = set()
+        seen: set[int] = set()
+        radius_seen: set[int] = set()
         for i, j in association.pairs:
             lm = self.landmarks[j]
             if j not in seen:
                 lm.hits += 1
                 lm.last_seen_t = t
                 seen.add(j)
+            if converged and lm.kind is LandmarkKind.ARC and j not in radius_seen:
+                radius_seen.add(j)
+                self._observe_radius(lm, float(rows[i][RADIUS]))
             if converged and lm.kind is LandmarkKind.LINE:
                 row = rows[i]
                 g = lm.geometry
@@ -440,6 +501,8 @@ class LandmarkMap:
             self.landmarks[j].misses += 1
         if converged and mean_residuals is not None and len(seen) >= 3:
             self._drop_inconsistent(seen, mean_residuals)
+        if converged:
+            self._drop_unstable_radii()
         if not self.cfg.allow_new_landmarks:
             return
         if not converged:
@@ -455,7 +518,8 @@ class LandmarkMap:
             if c.count >= self.cfg.promote_after_scans and room:
                 self._candidates.remove(c)
                 if not self._duplicates_map(c):
-                    self._add(c.kind, c.geometry, c.covariance, False)
+                    self._add(c.kind, c.geometry, c.covariance, False, translation, c.points)
+                    self._merge_lines()
 
     def refine_shape(
         self,
@@ -499,6 +563,107 @@ class LandmarkMap:
             lm.refinements += 1
         self._arrays = None
 
+    def _observe_radius(self, lm: MapLandmark, radius: float) -> None:
+        """One more detected radius of map pillar ``lm``: Welford scatter, and the map radius
+        becomes the running mean (window ``arc_radius_window_scans``).
+
+        A circle fitted to one side fixes that side's surface far better than its centre or
+        radius, which trade off along the viewing ray. So a changed radius moves the centre
+        along the ray from where the landmark was made, and the surface seen then stays put;
+        moving the radius alone would move that surface and bias the pose (sines case: sway
+        p95 1.7 → 4.1 cm)."""
+        lm.radius_sightings += 1
+        n = lm.radius_sightings
+        gain = 1.0 / min(n, self.cfg.arc_radius_window_scans)
+        delta = radius - lm.radius_mean
+        lm.radius_mean += gain * delta
+        lm.radius_m2 += delta * (radius - lm.radius_mean)
+        g = lm.geometry.copy()
+        change = lm.radius_mean - g[RADIUS]
+        ray = g[CENTRE] - lm.viewpoint
+        distance = float(np.hypot(*ray))
+        if distance > 0.0:
+            g[CENTRE] += change * ray / distance
+        g[RADIUS] = lm.radius_mean
+        lm.geometry = g
+        self._arrays = None
+
+    def _drop_unstable_radii(self) -> None:
+        """Pillars whose radius is not stable over scans are not pillars (see
+        ``arc_radius_max_sd_fraction``); never below two landmarks."""
+        cfg = self.cfg
+        keep = []
+        for lm in self.landmarks:
+            unstable = (
+                lm.kind is LandmarkKind.ARC
+                and lm.radius_sightings >= cfg.promote_after_scans
+                and lm.radius_sd > max(0.5 * cfg.arc_radius_gate_m,
+                                       cfg.arc_radius_max_sd_fraction * lm.radius_mean)
+            )
+            if not unstable:
+                keep.append(lm)
+        if len(keep) < len(self.landmarks) and len(keep) >= 2:
+            self.landmarks = keep
+            self._arrays = None
+
+    def _merge_lines(self) -> None:
+        """Map lines that are one physical line (``line_merge_*``) become one, fitted over
+        the moments of both lines' points (each line stands for its point count spread
+        evenly over its extent); it keeps the older id."""
+        merged = True
+        while merged:
+            merged = False
+            lines = [k for k, lm in enumerate(self.landmarks) if lm.kind is LandmarkKind.LINE]
+            for a_pos, a in enumerate(lines):
+                for b in lines[a_pos + 1:]:
+                    joint = self._collinear_join(self.landmarks[a], self.landmarks[b])
+                    if joint is not None:
+                        self._replace_by_join(a, b, joint)
+                        merged = True
+                        break
+                if merged:
+                    break
+
+    def _collinear_join(self, la: MapLandmark, lb: MapLandmark) -> NDArray[np.float64] | None:
+        """The geometry of ``la`` and ``lb`` fitted as one line, or None when they are not
+        one physical line: their normals differ by more than their own angle uncertainty
+        allows, an end of either lies off the joint line, or the gap between them is too
+        long."""
+        cfg = self.cfg
+        ga, gb = la.geometry, lb.geometry
+        # Two walls of a room meeting at 1.4°, each well measured, are two lines however
+        # close their offsets: the angle tolerance is statistical, floored and capped.
+        angle_sd = np.sqrt(la.covariance[0, 0] + lb.covariance[0, 0])
+        tolerance = min(np.deg2rad(cfg.line_merge_angle_deg),
+                        max(np.deg2rad(cfg.line_merge_angle_floor_deg),
+                            cfg.line_merge_angle_sigmas * angle_sd))
+        if np.arccos(min(abs(float(ga[NORMAL] @ gb[NORMAL])), 1.0)) > tolerance:
+            return None
+        if abs(ga[OFFSET] - gb[OFFSET]) > cfg.line_merge_offset_m:
+            return None
+        sb = sorted(float(ga[TANGENT] @ e) for e in segment_ends(gb))
+        if max(sb[0], ga[S_MIN]) - min(sb[1], ga[S_MAX]) > cfg.line_merge_gap_m:
+            return None
+        joint = _joint_line(la, lb)
+        n, d = joint[NORMAL], joint[OFFSET]
+        ends = [e for g in (ga, gb) for e in segment_ends(g)]
+        if max(abs(float(n @ e) - d) for e in ends) > cfg.line_merge_offset_m:
+            return None
+        return joint
+
+    def _replace_by_join(self, a: int, b: int, joint: NDArray[np.float64]) -> None:
+        la, lb = self.landmarks[a], self.landmarks[b]
+        keep, gone = (la, lb) if la.id < lb.id else (lb, la)
+        keep.geometry = joint
+        # Information adds (conservative: the longer baseline of the union is not credited).
+        keep.covariance = np.linalg.inv(np.linalg.inv(la.covariance)
+                                        + np.linalg.inv(lb.covariance))
+        keep.points = max(la.points, 2.0) + max(lb.points, 2.0)
+        keep.from_reference = la.from_reference or lb.from_reference
+        keep.hits = max(la.hits, lb.hits)
+        self.landmarks.remove(gone)
+        self._arrays = None
+
     def _drop_inconsistent(self, seen: set[int], mean_residuals: NDArray[np.float64]) -> None:
         drop = []
         for j in seen:
@@ -525,7 +690,8 @@ class LandmarkMap:
             if det.kind is LandmarkKind.ARC:
                 close = (
                     np.hypot(row[CX] - g[CX], row[CY] - g[CY]) < gate
-                    and abs(row[RADIUS] - g[RADIUS]) < gate
+                    and abs(row[RADIUS] - g[RADIUS])
+                    < max(gate, self.cfg.arc_radius_gate_fraction * g[RADIUS])
                 )
             else:
                 close = (
@@ -544,8 +710,11 @@ class LandmarkMap:
                 c.geometry = new
                 c.count += 1
                 c.last_scan = self._scan_count
+                c.points = float(len(det.inliers))
                 return
-        self._candidates.append(_Candidate(det.kind, row, det.covariance, 1, self._scan_count))
+        self._candidates.append(
+            _Candidate(det.kind, row, det.covariance, 1, self._scan_count, float(len(det.inliers)))
+        )
 
     def _duplicates_map(self, c: _Candidate) -> bool:
         kinds, geom = self.arrays()
@@ -555,7 +724,8 @@ class LandmarkMap:
         kind = np.array([kind_code(c.kind)])
         cost = _cost_matrix(
             c.geometry[None, :], kind, geom, kinds, 2 * cfg.arc_gate_m, 2 * cfg.arc_radius_gate_m,
-            self._cos_gate, np.deg2rad(cfg.line_angle_gate_deg), 2 * cfg.line_offset_gate_m,
+            2 * cfg.arc_radius_gate_fraction, self._cos_gate,
+            np.deg2rad(cfg.line_angle_gate_deg), 2 * cfg.line_offset_gate_m,
             cfg.line_extent_margin_m,
         )
         return bool(np.any(cost <= 1.0))

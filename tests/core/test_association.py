@@ -6,6 +6,7 @@ import numpy as np
 
 from lru_core.association import Association, LandmarkMap, transform_geometry
 from lru_core.config.association import AssociationConfig
+from lru_core.config.landmarks import LandmarkConfig
 from lru_core.config.pipeline import PipelineConfig
 from lru_core.icp import align_to_landmarks
 from lru_core.landmarks.types import ArcLandmark, LandmarkSet, LineLandmark
@@ -18,8 +19,13 @@ H = RIG.scanners["horizontal"]
 CFG = PipelineConfig()
 
 
+MERGING = LandmarkConfig().model_copy(
+    update={"line_merge": LandmarkConfig().line_merge.model_copy(update={"enabled": True})})
+"""The wall comes back as one detected line, as the map keeps it (merging is off by default)."""
+
+
 def _detections(scene, seed=0):
-    return detect(_scan(scene, seed=seed), seed=seed)[1]
+    return detect(_scan(scene, seed=seed), seed=seed, landmarks=MERGING)[1]
 
 
 def test_gated_one_to_one_association():
@@ -123,7 +129,11 @@ def test_a_landmark_that_moved_is_dropped_and_does_not_bias_the_result():
     centres = {lm.id: lm.geometry[:2] for lm in matcher.map.landmarks if lm.kind.value == "arc"}
     assert all(np.hypot(*(c - [11.0, 4.0])) > 0.03 for c in centres.values())
     assert len(centres) >= len(arcs0) - 1
-    assert np.all(np.abs(res.measurement.z) < [4e-3, 4e-3, 4e-4]), res.measurement.z
+    # Unbiased within the measurement's own σ (two pillars fix y to ~6 mm once the moved one
+    # is gone; one wall line does not help there), and far from the moved pillar's ~2 cm pull.
+    sd = np.sqrt(np.diag(res.measurement.R))
+    z = np.abs(res.measurement.z)
+    assert np.all(z < 3 * sd) and np.all(z < [1e-2, 1e-2, 1e-3]), (res.measurement.z, sd)
 
 
 # -- shape refinement ---------------------------------------------------------------------
