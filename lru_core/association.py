@@ -56,14 +56,11 @@ class MapLandmark:
     """Sightings averaged into its geometry by shape refinement (its creation counts)."""
     points: float = 0.0
     """Lines: how many points the line was built from (weights a merge of two map lines)."""
-    viewpoint: NDArray[np.float64] | None = None
-    """Arcs: the scanner's position in L when the landmark was made, m (2,). Its centre and
-    radius were fitted together from that side, so the radius moves the centre along that
-    ray (see :meth:`LandmarkMap._observe_radius`)."""
     radius_sightings: int = 1
     """Arcs: detected radii averaged into its radius (its creation counts)."""
     radius_mean: float = float("nan")
-    """Arcs: running mean of the detected radius, m (the map radius)."""
+    """Arcs: running mean of the detected radius, m (its consistency over scans; the matched
+    radius stays the one in ``geometry``)."""
     radius_m2: float = 0.0
     """Arcs: sum of squared deviations of the detected radii (Welford), m²."""
 
@@ -333,14 +330,12 @@ class LandmarkMap:
 
     # -- building ----------------------------------------------------------------------
     def _add(
-        self, kind, geometry, covariance, from_reference: bool, viewpoint: NDArray[np.float64],
-        points: float = 0.0,
+        self, kind, geometry, covariance, from_reference: bool, points: float = 0.0
     ) -> MapLandmark:
         lm = MapLandmark(self._next_id, kind, geometry, covariance, from_reference,
                          points=points)
         if kind is LandmarkKind.ARC:
             lm.radius_mean = float(geometry[RADIUS])
-            lm.viewpoint = np.array(viewpoint[:2], dtype=float)
         self._next_id += 1
         self.landmarks.append(lm)
         self._arrays = None
@@ -358,8 +353,7 @@ class LandmarkMap:
             float(angle),
         )
         for det, row in zip(detections.all, rows):
-            self._add(det.kind, row.copy(), det.covariance, True, translation,
-                      float(len(det.inliers)))
+            self._add(det.kind, row.copy(), det.covariance, True, float(len(det.inliers)))
         self._merge_lines()
 
     def shift(self, delta: NDArray[np.float64]) -> None:
@@ -369,8 +363,6 @@ class LandmarkMap:
             g = item.geometry.copy()
             if item.kind is LandmarkKind.ARC:
                 g[CENTRE] += d
-                if isinstance(item, MapLandmark) and item.viewpoint is not None:
-                    item.viewpoint = item.viewpoint + d
             else:
                 g[OFFSET] += float(g[NORMAL] @ d)
                 along = float(g[TANGENT] @ d)
@@ -518,7 +510,7 @@ class LandmarkMap:
             if c.count >= self.cfg.promote_after_scans and room:
                 self._candidates.remove(c)
                 if not self._duplicates_map(c):
-                    self._add(c.kind, c.geometry, c.covariance, False, translation, c.points)
+                    self._add(c.kind, c.geometry, c.covariance, False, c.points)
                     self._merge_lines()
 
     def refine_shape(
@@ -564,29 +556,22 @@ class LandmarkMap:
         self._arrays = None
 
     def _observe_radius(self, lm: MapLandmark, radius: float) -> None:
-        """One more detected radius of map pillar ``lm``: Welford scatter, and the map radius
-        becomes the running mean (window ``arc_radius_window_scans``).
+        """One more detected radius of map pillar ``lm``: its running mean and scatter
+        (Welford; window ``arc_radius_window_scans``) for the consistency check
+        (:meth:`_drop_unstable_radii`).
 
-        A circle fitted to one side fixes that side's surface far better than its centre or
-        radius, which trade off along the viewing ray. So a changed radius moves the centre
-        along the ray from where the landmark was made, and the surface seen then stays put;
-        moving the radius alone would move that surface and bias the pose (sines case: sway
-        p95 1.7 → 4.1 cm)."""
+        The matched geometry keeps the centre and radius fitted together when the landmark
+        was made: a circle fitted to one side fixes that surface far better than either.
+        Moving the radius to the running mean moved that surface and biased the pose (sines
+        case: sway p95 1.66 → 4.06 cm); moving the centre along the ray with it kept the
+        surface but still cost the sines case under other range-error patterns (3 → 0 of 4
+        met, sway p95 1.66 → 2.08 cm)."""
         lm.radius_sightings += 1
         n = lm.radius_sightings
         gain = 1.0 / min(n, self.cfg.arc_radius_window_scans)
         delta = radius - lm.radius_mean
         lm.radius_mean += gain * delta
         lm.radius_m2 += delta * (radius - lm.radius_mean)
-        g = lm.geometry.copy()
-        change = lm.radius_mean - g[RADIUS]
-        ray = g[CENTRE] - lm.viewpoint
-        distance = float(np.hypot(*ray))
-        if distance > 0.0:
-            g[CENTRE] += change * ray / distance
-        g[RADIUS] = lm.radius_mean
-        lm.geometry = g
-        self._arrays = None
 
     def _drop_unstable_radii(self) -> None:
         """Pillars whose radius is not stable over scans are not pillars (see

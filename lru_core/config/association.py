@@ -32,8 +32,9 @@ class AssociationConfig(StrictModel):
         100,
         ge=1,
         description=(
-            "Each map pillar's radius is the running mean of its detections over up to this "
-            "many scans (then exponential), scans."
+            "Each map pillar's detected radius is tracked as a running mean and scatter over "
+            "up to this many scans (then exponential), for the consistency check below; the "
+            "matched circle keeps the centre and radius it was made with, scans."
         ),
     )
     arc_radius_max_sd_fraction: float = Field(

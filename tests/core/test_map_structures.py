@@ -163,7 +163,7 @@ def test_a_box_corner_and_a_flat_face_are_not_pillars():
         assert not [a for a in found.arcs if np.hypot(*(a.centre - corner)) < 1.5], seed
 
 
-def test_a_map_pillar_keeps_a_running_radius_and_drops_if_it_is_unstable():
+def test_a_map_pillar_tracks_its_detected_radius_and_drops_if_it_is_unstable():
     cfg = AssociationConfig()
     m = LandmarkMap(cfg)
     rows = np.array([[10.0, 0.0, 0.50, 0, 0, 0, 0], [10.0, 4.0, 0.30, 0, 0, 0, 0],
@@ -189,9 +189,8 @@ def test_a_map_pillar_keeps_a_running_radius_and_drops_if_it_is_unstable():
         assoc = Association(tuple((i, i) for i in range(len(m.landmarks))), (), ())
         m.update(dets, assoc, np.zeros(2), 0.0, 0.04 * k, converged=True)
     assert len(m.landmarks) == 2
-    g = m.landmarks[0].geometry
-    assert abs(g[2] - 0.52) < 0.003  # the running mean, not the first
-    # The side the reference scan saw stays where it was seen: the centre moved back along
-    # the ray from the scanner by as much as the radius grew.
-    assert abs((g[0] - g[2]) - 9.5) < 1e-9 and g[1] == 0.0
+    pillar = m.landmarks[0]
+    assert abs(pillar.radius_mean - 0.52) < 0.003  # the running mean, not the first
+    # The matched circle stays the one fitted with its centre: the surface it was made from.
+    assert pillar.geometry[2] == 0.50 and pillar.geometry[0] == 10.0
     assert m.landmarks[1].radius_sd < 0.02
