@@ -81,6 +81,11 @@ class Association:
     """Detections without a map landmark."""
     missed: tuple[int, ...]
     """Map indices without a detection in this scan."""
+    line_options: tuple[tuple[int, tuple[int, ...]], ...] = ()
+    """Paired line detections that several map lines pass the gates for: (detection, map
+    lines, its pair first). One detected line can span several map lines, e.g. a wall whose
+    pieces the scanner's range-error pattern offsets from each other; each of its points then
+    belongs to the nearest of them (:meth:`LandmarkMap.assign_line_points`)."""
 
 
 @numba.njit(cache=True)
@@ -436,11 +441,55 @@ class LandmarkMap:
                 if i not in used_det and detections.kinds[i] == KIND_LINE:
                     pairs.append((i, j))
                     used_det.add(i)
+            line_options = self._line_options(pairs, detections.kinds, kinds, cost)
+        else:
+            line_options = ()
         paired_det = {i for i, _ in pairs}
         paired_map = {j for _, j in pairs}
         unmatched = tuple(i for i in range(nd) if i not in paired_det)
         missed = tuple(j for j in range(len(self.landmarks)) if j not in paired_map)
-        return Association(tuple(pairs), unmatched, missed), rows
+        return Association(tuple(pairs), unmatched, missed, line_options), rows
+
+    @staticmethod
+    def _line_options(pairs, det_kinds, map_kinds, cost) -> tuple[tuple[int, tuple[int, ...]], ...]:
+        out = []
+        for i, j in pairs:
+            if det_kinds[i] != KIND_LINE:
+                continue
+            others = [int(k) for k in np.flatnonzero(cost[i] <= 1.5)
+                      if k != j and map_kinds[k] == KIND_LINE]
+            if others:
+                out.append((i, (j, *others)))
+        return tuple(out)
+
+    def assign_line_points(
+        self,
+        points: NDArray[np.float64],
+        labels: NDArray[np.int64],
+        point_map: NDArray[np.int64],
+        association: Association,
+        translation: NDArray[np.float64],
+    ) -> NDArray[np.int64]:
+        """``point_map`` (N,) with each point of a detection in ``association.line_options``
+        given to the nearest of its map lines (perpendicular distance, plus the distance
+        beyond the line's extent and margin) at the predicted translation; a new array."""
+        if not association.line_options:
+            return point_map
+        out = point_map.copy()
+        _, geom = self.arrays()
+        margin = self.cfg.line_extent_margin_m
+        for i, js in association.line_options:
+            idx = np.flatnonzero(labels == i)
+            if idx.shape[0] == 0:
+                continue
+            q = points[idx] + np.asarray(translation, dtype=float).reshape(1, 2)
+            g = geom[list(js)]
+            across = np.abs(q @ g[:, NORMAL].T - g[:, OFFSET])
+            along = q @ g[:, TANGENT].T
+            beyond = np.maximum(g[:, S_MIN] - margin - along, 0.0) + np.maximum(
+                along - g[:, S_MAX] - margin, 0.0)
+            out[idx] = np.asarray(js)[np.argmin(across + beyond, axis=1)]
+        return out
 
     # -- maintenance -------------------------------------------------------------------
     def update(

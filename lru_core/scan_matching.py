@@ -535,6 +535,8 @@ class MapMatcher:
         for i, j in assoc.pairs:
             lut[i] = j
         point_map = lut[dets.labels]  # labels == −1 picks lut[−1] == −1
+        point_map = self.map.assign_line_points(pre.points, dets.labels, point_map, assoc,
+                                                seed_t)
         kinds, geom = self.map.arrays()
         free = None
         mode = self.cfg.icp.xz_vertical_lines

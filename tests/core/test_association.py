@@ -268,3 +268,45 @@ def test_shape_refinement_reduces_the_yaw_error_of_a_viewpoint_dependent_bias():
     one_scan, refined = yaw_errors(False), yaw_errors(True)
     assert one_scan.mean() > np.deg2rad(3e-3)  # the bias does show in the yaw
     assert refined.mean() < 0.97 * one_scan.mean(), (refined.mean(), one_scan.mean())
+
+
+def _wall_line(x, y0, y1, n, inliers_from=0):
+    """A detected line x = const over y ∈ [y0, y1] with ``n`` inliers."""
+    return LineLandmark(normal=np.array([1.0, 0.0]), offset=x, start=np.array([x, y0]),
+                        end=np.array([x, y1]), covariance=np.diag([1e-6, 1e-6]), rms=0.005,
+                        inliers=np.arange(n) + inliers_from)
+
+
+def _line_only_set(lines, n_points):
+    labels = np.full(n_points, -1)
+    for k, ln in enumerate(lines):
+        labels[ln.inliers] = k
+    geometry = np.array([[1.0, 0.0, ln.offset, 0.0, -1.0, -ln.end[1], -ln.start[1]]
+                         for ln in lines])
+    return LandmarkSet(lines=tuple(lines), arcs=(), labels=labels,
+                       kinds=np.ones(len(lines), dtype=np.int64), geometry=geometry)
+
+
+def test_one_detected_line_over_two_offset_map_lines_gives_each_its_own_points():
+    # The map holds a wall in two pieces that the scanner's range-error pattern put 5 cm
+    # apart (too far to merge). One detection spans both; matched as a whole to either piece,
+    # the other half's points would pull the pose by 5 cm over a lever of metres.
+    lmap = LandmarkMap(AssociationConfig())
+    lmap.initialise(_line_only_set([_wall_line(13.0, -5.0, -1.0, 40),
+                                    _wall_line(13.05, 1.0, 5.0, 40, 40)], 80), np.zeros(2))
+    assert len(lmap.landmarks) == 2
+    ys = np.linspace(-5.0, 5.0, 101)
+    points = np.column_stack([np.where(ys < 0.0, 13.0, 13.05), ys])
+    spanning = _line_only_set([_wall_line(13.02, -5.0, 5.0, 101)], 101)
+    assoc, _ = lmap.associate(spanning, np.zeros(2))
+    assert len(assoc.pairs) == 1 and assoc.line_options
+    point_map = np.full(101, assoc.pairs[0][1])
+    split = lmap.assign_line_points(points, spanning.labels, point_map, assoc, np.zeros(2))
+    near = [int(np.argmin([abs(lm.geometry[2] - x) for lm in lmap.landmarks]))
+            for x in points[:, 0]]
+    assert split.tolist() == near
+    # A detection that only one map line passes the gates for keeps its pairing.
+    alone = LandmarkMap(AssociationConfig())
+    alone.initialise(_line_only_set([_wall_line(13.0, -5.0, 5.0, 40)], 40), np.zeros(2))
+    assoc, _ = alone.associate(spanning, np.zeros(2))
+    assert not assoc.line_options
