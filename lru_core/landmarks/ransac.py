@@ -429,6 +429,35 @@ def _free_space_ok(pts, beam, end, step, cx, cy, r, vx, vy, th):  # pragma: no c
     return True
 
 
+@numba.njit(cache=True)
+def _nothing_seen_through(pts, idx, cx, cy, r, vx, vy, th):  # pragma: no cover - compiled
+    """Between an arc's first and last inlier no beam may pass through the circle and return
+    from behind it: a solid pillar hides what is behind it. Two legs side by side fit one
+    circle of a torso's size, but the wall shows between them. Points in front (a landing
+    tube before a monopile) are occlusion and allowed; grazing rays near the rim may return
+    a mixed pixel from behind and are left alone."""
+    wx = cx - vx
+    wy = cy - vy
+    k = 0
+    for j in range(idx[0] + 1, idx[idx.shape[0] - 1]):
+        while idx[k] < j:
+            k += 1
+        if idx[k] == j:
+            continue
+        ux = pts[j, 0] - vx
+        uy = pts[j, 1] - vy
+        rng = np.sqrt(ux * ux + uy * uy)
+        ux /= rng
+        uy /= rng
+        perp = abs(wx * uy - wy * ux)
+        if perp >= r - 2.0 * th:
+            continue
+        hit = wx * ux + wy * uy - np.sqrt(r * r - perp * perp)
+        if rng > hit + 3.0 * th:
+            return False
+    return True
+
+
 @numba.njit(cache=True, inline="always")
 def _arc_hypothesis(pts, cand, m, u, prm, view, h):  # pragma: no cover - compiled
     """The circle through a sample point and two partners, if its radius is near the bounds
@@ -499,8 +528,10 @@ def _refine_arc(pts, beam, usable, cx, cy, r, seed, prm, view):  # pragma: no co
     if ok:
         ok = _looks_round(pts, idx, rms, prm)
     if ok and prm.free_space_check:
-        ok = _free_space_ok(pts, beam, f, -1, cx, cy, r, vx, vy, th) and _free_space_ok(
-            pts, beam, g, 1, cx, cy, r, vx, vy, th
+        ok = (
+            _free_space_ok(pts, beam, f, -1, cx, cy, r, vx, vy, th)
+            and _free_space_ok(pts, beam, g, 1, cx, cy, r, vx, vy, th)
+            and _nothing_seen_through(pts, idx, cx, cy, r, vx, vy, th)
         )
     return ok, _arc_row(cx, cy, r, rms, chord, cov), idx
 
