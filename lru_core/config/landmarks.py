@@ -115,13 +115,16 @@ class ArcRansacConfig(StrictModel):
         200, ge=1, le=100000, description="Hypotheses per arc search (iterNum)."
     )
     inlier_distance_m: float = Field(
-        0.02,
+        0.03,
         gt=0.0,
         description=(
             "Max radial distance of an inlier (thDist), m. The thesis used 0.005 m, which is "
             "below the LMS511's ~7 mm range noise plus 1 mm quantisation: most true pillar "
-            "points would be rejected. 0.02 m ≈ 3σ keeps them; people and ghosts are rejected "
-            "by the radius, RMS, chord and convexity checks instead."
+            "points would be rejected. Real targets return 7–12 mm of noise (dull or wet "
+            "steel, long range) plus the systematic pattern; at 0.02 m a 12 mm scanner's "
+            "walk along a monopile broke every few beams and the arc was never found. 0.03 m "
+            "≈ 2.5σ of the noisiest; people and ghosts are rejected by the radius, RMS, chord, "
+            "curvature and convexity checks instead (config/thesis.toml keeps 0.02 m)."
         ),
     )
     min_inliers: int = Field(6, ge=3, description="Minimum inliers of an arc (thInl).")
@@ -156,7 +159,12 @@ class ArcRansacConfig(StrictModel):
         ),
     )
     max_rms_m: float = Field(
-        0.012, gt=0.0, description="Largest RMS radial residual of the refit circle, m."
+        0.02,
+        gt=0.0,
+        description=(
+            "Largest RMS radial residual of the refit circle, m: above the 7–12 mm noise of "
+            "real targets (config/thesis.toml keeps 0.012 m)."
+        ),
     )
     min_chord_fraction: float = Field(
         0.6,
@@ -201,8 +209,10 @@ class ArcRansacConfig(StrictModel):
         True,
         description=(
             "Beyond both ends of an arc, every beam whose ray meets the fitted circle must "
-            "return from it and the first ray past its silhouette must pass behind it. Rejects "
-            "legs, torsos and partly hidden pillars."
+            "return from it and the first ray past its silhouette must pass behind it; between "
+            "its ends no ray may pass through it and return from behind. Rejects legs (two "
+            "side by side fit one torso-sized circle, with the wall showing between them), "
+            "torsos and partly hidden pillars."
         ),
     )
     sample_window_points: int = Field(
