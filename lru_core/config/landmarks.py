@@ -56,9 +56,10 @@ class LineMergeConfig(StrictModel):
     enabled: bool = Field(
         False,
         description=(
-            "Grow and merge collinear line pieces in detection. Off by default: on, the sled "
-            "cases ss3/ss4 lose their sway (p95 0.9 → 2.7 cm, `lru evaluate --duration 10 "
-            "--no-thesis`) while the population gains little; see the README."
+            "Grow and merge collinear line pieces in detection. Off by default: on, every "
+            "case is still met, but the population's accuracy is mixed (better medians on one "
+            "seed, worse on another, the same worst runs), the sled cases' p95 rises, and the "
+            "laser update takes twice as long; see the README (Map maintenance)."
         ),
     )
     angle_deg: float = Field(
