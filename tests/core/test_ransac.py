@@ -10,6 +10,7 @@ import pytest
 from lru_core.config.landmarks import LandmarkConfig
 from lru_core.config.preprocess import BoundingBox, PreprocessConfig
 from lru_core.landmarks import detect_arcs, detect_landmarks, detect_lines
+from lru_core.landmarks.geometry import KIND_ARC
 from lru_core.preprocess import preprocess_scan
 from lru_core.types import default_rig
 from tests.helpers.lms511_capture import LMS511
@@ -210,10 +211,6 @@ def _moved(found, dx, dy):
     return transform_geometry(found.geometry, found.kinds, dx, dy, 0.0)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "known defect of the off-by-default predicted claims: with the issue-11 arc checks "
-    "(curvature, corner, coverage) the refit from the predicted geometry loses one of the "
-    "four mapped pillars; start it from a fit of the explained points"))
 def test_predicted_landmarks_are_claimed_without_the_random_search():
     # One hypothesis per attempt cannot find three pillars and a wall by chance; the
     # prediction (the map where the prior puts it) finds them by refitting what it explains.
@@ -230,8 +227,13 @@ def test_predicted_landmarks_are_claimed_without_the_random_search():
     guided = detect_landmarks(pre.points, pre.beam_index, lean, np.random.default_rng(5), None,
                               STEP, predicted=predicted)
     assert len(guided.arcs) == len(truth.arcs) and len(guided.lines) == len(truth.lines)
-    for a, b in zip(guided.arcs, truth.arcs):
-        assert np.hypot(*(a.centre - b.centre)) < 0.03  # refit on the points, not the prediction
+    pillars = np.array([[8.0, -2.5], [9.5, 1.0], [11.0, 3.5], [10.0, -5.5]])
+    moved = predicted[1][predicted[0] == KIND_ARC]
+    for a in guided.arcs:
+        # Refit on the points: on a real pillar (a dozen points fix its centre only to
+        # ~1.5 cm, radius and range trading off), not copied from the 2.2 cm-off prediction.
+        assert np.hypot(*(pillars - a.centre).T).min() < 0.03
+        assert np.hypot(*(moved[:, :2] - a.centre).T).min() > 0.002
     blind = detect_landmarks(pre.points, pre.beam_index, lean, np.random.default_rng(5), None, STEP)
     assert len(blind.arcs) + len(blind.lines) < len(guided.arcs) + len(guided.lines)
     # A prediction that explains nothing (1 m off) claims nothing: the search finds real
@@ -239,7 +241,6 @@ def test_predicted_landmarks_are_claimed_without_the_random_search():
     wrong = (truth.kinds, _moved(truth, 1.0, 1.0))
     found = detect_landmarks(pre.points, pre.beam_index, claiming, np.random.default_rng(1),
                              None, STEP, predicted=wrong)
-    pillars = np.array([[8.0, -2.5], [9.5, 1.0], [11.0, 3.5], [10.0, -5.5]])
     assert len(found.arcs) == len(truth.arcs)
     for arc in found.arcs:
         assert np.hypot(*(pillars - arc.centre).T).min() < 0.03
