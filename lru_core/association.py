@@ -452,6 +452,8 @@ class LandmarkMap:
 
     @staticmethod
     def _line_options(pairs, det_kinds, map_kinds, cost) -> tuple[tuple[int, tuple[int, ...]], ...]:
+        """:attr:`Association.line_options`: per paired line detection, its pair and every
+        other map line within the candidate cost (the same 1.5 as the pairing)."""
         out = []
         for i, j in pairs:
             if det_kinds[i] != KIND_LINE:
