@@ -228,13 +228,26 @@ def run_filter(
     measurements: Sequence[PoseMeasurement],
     latency_s: float = 0.0,
     init_samples: int = 1,
+    *,
+    anchor_maps: bool = False,
+    on_update: Callable[[PoseMeasurement, UpdateReport, PoseStatus], None] | None = None,
+    on_sample: Callable[[ImuSample], None] | None = None,
 ) -> FilterRun:
     """Feed ``flt`` in delivery order: each measurement is delivered ``latency_s`` after its
-    own time (after the IMU samples up to then); the first one sets the reference."""
+    own time (after the IMU samples up to then); the first one sets the reference.
+
+    Args:
+        anchor_maps: Anchor each source's map (``flt.anchor_map``) at its first measurement,
+            as the pipeline does when a scanner builds its map.
+        on_update: Called after every update with the measurement, its report and the
+            filter's status just before it.
+        on_sample: Called after every IMU sample has been predicted to.
+    """
     flt.initialise(imu[init_samples - 1].t, imu[:init_samples])
     pending = sorted(measurements, key=lambda m: m.t)
     j = 0
     reference_set = False
+    anchored: set[str] = set()
     ts, ps, rs, ss, st, bg, ba = [], [], [], [], [], [], []
     reports: list[UpdateReport] = []
     for sample in imu[init_samples:]:
@@ -243,9 +256,18 @@ def run_filter(
             if not reference_set:
                 flt.set_reference(m.t)
                 reference_set = True
-            reports.append(flt.update(m))
+            if anchor_maps and m.source not in anchored:
+                flt.anchor_map(m.source, m.t)  # type: ignore[attr-defined]
+                anchored.add(m.source)
+            status_before = flt.status
+            report = flt.update(m)
+            reports.append(report)
+            if on_update is not None:
+                on_update(m, report, status_before)
             j += 1
         flt.predict_to(sample)
+        if on_sample is not None:
+            on_sample(sample)
         pose = flt.pose(sample.t)
         ts.append(pose.t)
         ps.append(pose.position)

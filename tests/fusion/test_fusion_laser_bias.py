@@ -8,7 +8,13 @@ import numpy as np
 from lru_core.config.fusion import FusionConfig, LaserBiasConfig
 from lru_core.fusion import Eskf
 from lru_core.fusion.state import laser_bias_block
-from lru_core.fusion.synthetic import ImuErrorModel, sine_trajectory, synth_imu, truth_pose
+from lru_core.fusion.synthetic import (
+    ImuErrorModel,
+    run_filter,
+    sine_trajectory,
+    synth_imu,
+    truth_pose,
+)
 from lru_core.types import PoseAxis, PoseMeasurement
 
 SEED = 5
@@ -60,27 +66,18 @@ def _run(bias_enabled: bool, amplitude=(0.0, 1.0, 0.8), duration=40.0):
     # map noise in the anchor.
     flt = Eskf(FusionConfig(laser_bias=LaserBiasConfig(enabled=bias_enabled),
                             map_noise_in_anchor=False))
-    flt.initialise(imu[0].t, imu[0])
     t0 = 0.2
     measurements = _measurements(traj, t0, duration, rng)
-    errors, j, anchored, bias_var = [], 0, set(), {}
-    for sample in imu[1:]:
-        while j < len(measurements) and measurements[j].t <= sample.t:
-            m = measurements[j]
-            if j == 0:
-                flt.set_reference(m.t)
-            if m.source not in anchored:
-                flt.anchor_map(m.source, m.t)
-                anchored.add(m.source)
-            flt.update(m)
-            j += 1
-        flt.predict_to(sample)
+    bias_var = {}
+
+    def sample_bias_variances(sample):
         if round(sample.t, 2) in (3.0, duration - 0.5):
             bias_var[round(sample.t, 2)] = _bias_variances(flt)
-        if sample.t > 5.0:
-            pose = flt.pose(sample.t)
-            errors.append(pose.position - truth_pose(traj, np.array([sample.t]), t0)[0, :3])
-    return flt, np.abs(np.array(errors)), bias_var
+
+    run = run_filter(flt, imu, measurements, anchor_maps=True, on_sample=sample_bias_variances)
+    after = run.t > 5.0
+    errors = run.position[after] - truth_pose(traj, run.t[after], t0)[:, :3]
+    return flt, np.abs(errors), bias_var
 
 
 def _bias_variances(flt: Eskf) -> np.ndarray:

@@ -147,24 +147,14 @@ def _scatter_run(systematic_in_gate: bool, duration: float = 6.0) -> tuple[int, 
     cfg = FusionConfig(gate=GateConfig(systematic_in_gate=systematic_in_gate),
                        recovery=RecoveryConfig(enabled=False))
     flt = Eskf(cfg)
-    flt.initialise(imu[0].t, imu[0])
-    j, anchored, rejected, gated = 0, set(), 0, 0
-    for sample in imu[1:]:
-        while j < len(measurements) and measurements[j].t <= sample.t:
-            m = measurements[j]
-            if j == 0:
-                flt.set_reference(m.t)
-            if m.source not in anchored:
-                flt.anchor_map(m.source, m.t)
-                anchored.add(m.source)
-            ok_before = flt.status is PoseStatus.OK
-            report = flt.update(m)
-            if ok_before and m.source == "horizontal" and m.t > 2.0:
-                gated += 1
-                rejected += not report.accepted
-            j += 1
-        flt.predict_to(sample)
-    return rejected, gated
+    steady = []
+
+    def count(m, report, status_before):
+        if status_before is PoseStatus.OK and m.source == "horizontal" and m.t > 2.0:
+            steady.append(report.accepted)
+
+    run_filter(flt, imu, measurements, anchor_maps=True, on_update=count)
+    return steady.count(False), len(steady)
 
 
 def test_gate_uses_the_whole_r_the_scatter_has() -> None:
