@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import gzip
 import sqlite3
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,11 +17,8 @@ from lru_core.drivers.sick_lms5xx.capture import (
 )
 from lru_core.drivers.sick_lms5xx.protocol import parse_lmdscandata, scan_telegram_to_laserscan
 from lru_core.recording import RecordingReader
+from tests.helpers.lms511_capture import LMS111, LMS511, TIM781
 
-DATA = Path(__file__).resolve().parents[3] / "shared" / "data" / "sick"
-LMS511 = DATA / "20210301_lms511.pcapng.json"
-LMS111 = DATA / "20210302_lms111.pcapng.json.gz"
-TIM781 = DATA / "sick_scan_xd_test_tim781.pcapng"
 pytestmark = pytest.mark.skipif(not LMS511.exists(), reason="../shared/data/sick not present")
 
 

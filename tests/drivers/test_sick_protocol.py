@@ -34,12 +34,9 @@ from lru_core.drivers.sick_lms5xx.protocol import (
     split_frames,
     split_frames_detailed,
 )
+from tests.helpers.lms511_capture import LMS111, LMS511, TIM781
 
 FIXTURE = Path(__file__).parents[1] / "fixtures" / "sick" / "lms511_device_stream_head.bin"
-DATA = Path(__file__).resolve().parents[3] / "shared" / "data" / "sick"
-LMS511 = DATA / "20210301_lms511.pcapng.json"
-LMS111 = DATA / "20210302_lms111.pcapng.json.gz"
-TIM781 = DATA / "sick_scan_xd_test_tim781.pcapng"
 needs_data = pytest.mark.skipif(not LMS511.exists(), reason="../shared/data/sick not present")
 
 

@@ -1,11 +1,14 @@
-"""The real LMS511 capture in ``../shared/data/sick`` and the configuration its room needs."""
+"""The real SICK captures in ``../shared/data/sick`` and the configuration the LMS511 room needs."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-LMS511 = (Path(__file__).resolve().parents[3] / "shared" / "data" / "sick"
-          / "20210301_lms511.pcapng.json")
+SICK_DATA = Path(__file__).resolve().parents[3] / "shared" / "data" / "sick"
+"""The real SICK captures beside the repository (``../shared/data/sick``); may be absent."""
+LMS511 = SICK_DATA / "20210301_lms511.pcapng.json"
+LMS111 = SICK_DATA / "20210302_lms111.pcapng.json.gz"
+TIM781 = SICK_DATA / "sick_scan_xd_test_tim781.pcapng"
 
 ROOM_CONFIG = """
 [[pipeline.preprocess.boxes]]
