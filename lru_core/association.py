@@ -297,6 +297,11 @@ class _Candidate:
     """Lines: points of its latest sighting."""
 
 
+def _angle(ga: NDArray[np.float64], gb: NDArray[np.float64]) -> float:
+    """Angle between two line rows' directions (either sense), rad."""
+    return float(np.arccos(min(abs(float(ga[NORMAL] @ gb[NORMAL])), 1.0)))
+
+
 def _joint_line(la: MapLandmark, lb: MapLandmark) -> NDArray[np.float64]:
     """Line geometry fitted over the moments of two map lines' points, each line standing
     for its point count spread evenly over its extent; the extent spans both."""
@@ -607,9 +612,9 @@ class LandmarkMap:
         self._arrays = None
 
     def _observe_radius(self, lm: MapLandmark, radius: float) -> None:
-        """One more detected radius of map pillar ``lm``: its running mean and scatter
-        (Welford; window ``arc_radius_window_scans``) for the consistency check
-        (:meth:`_drop_unstable_radii`).
+        """One more detected radius of map pillar ``lm``: its running mean (window
+        ``arc_radius_window_scans``, then exponential) and its scatter (Welford, over every
+        sighting) for the consistency check (:meth:`_drop_unstable_radii`).
 
         The matched geometry keeps the centre and radius fitted together when the landmark
         was made: a circle fitted to one side fixes that surface far better than either.
@@ -669,14 +674,11 @@ class LandmarkMap:
         ga, gb = la.geometry, lb.geometry
         # Two walls of a room meeting at 1.4°, each well measured, are two lines however
         # close their offsets: the angle tolerance is statistical, floored and capped.
-        angle_sd = np.sqrt(la.covariance[0, 0] + lb.covariance[0, 0])
-        tolerance = min(np.deg2rad(cfg.line_merge_angle_deg),
-                        max(np.deg2rad(cfg.line_merge_angle_floor_deg),
-                            cfg.line_merge_angle_sigmas * angle_sd))
-        if np.arccos(min(abs(float(ga[NORMAL] @ gb[NORMAL])), 1.0)) > tolerance:
+        if _angle(ga, gb) > self._angle_tolerance(la.covariance[0, 0] + lb.covariance[0, 0]):
             return None
-        if abs(ga[OFFSET] - gb[OFFSET]) > cfg.line_merge_offset_m:
-            return None
+        # No test on the offsets d themselves: measured from the origin, they differ by the
+        # angle error times the lever along the wall (12.95 vs 13.04 m for two pieces 25 m
+        # along a wall, tilted ±0.1°); the ends-on-the-joint-line test below decides.
         sb = sorted(float(ga[TANGENT] @ e) for e in segment_ends(gb))
         if max(sb[0], ga[S_MIN]) - min(sb[1], ga[S_MAX]) > cfg.line_merge_gap_m:
             return None
@@ -685,7 +687,20 @@ class LandmarkMap:
         ends = [e for g in (ga, gb) for e in segment_ends(g)]
         if max(abs(float(n @ e) - d) for e in ends) > cfg.line_merge_offset_m:
             return None
+        # The joint line must also run along each piece: two parallel, well-measured pieces
+        # 5 cm apart would otherwise be bridged by a line tilted between them.
+        for lm in (la, lb):
+            if _angle(joint, lm.geometry) > self._angle_tolerance(lm.covariance[0, 0]):
+                return None
         return joint
+
+    def _angle_tolerance(self, variance: float) -> float:
+        """``line_merge_angle_sigmas`` σ of an angle with ``variance`` (rad²), floored and
+        capped by ``line_merge_angle_floor_deg`` and ``line_merge_angle_deg``, rad."""
+        cfg = self.cfg
+        return min(np.deg2rad(cfg.line_merge_angle_deg),
+                   max(np.deg2rad(cfg.line_merge_angle_floor_deg),
+                       cfg.line_merge_angle_sigmas * float(np.sqrt(variance))))
 
     def _replace_by_join(self, a: int, b: int, joint: NDArray[np.float64]) -> None:
         la, lb = self.landmarks[a], self.landmarks[b]

@@ -72,7 +72,9 @@ class AssociationConfig(StrictModel):
         0.3, gt=0.0, description="Smallest angle tolerance of a map-line merge, deg."
     )
     line_merge_offset_m: float = Field(
-        0.03, gt=0.0, description="Max offset difference of two map lines to merge them, m."
+        0.03,
+        gt=0.0,
+        description="Largest distance of any end of two map lines from their joint line, m.",
     )
     line_merge_gap_m: float = Field(
         4.0, ge=0.0, description="Max gap along the line between two map lines to merge, m."

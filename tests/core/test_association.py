@@ -297,14 +297,20 @@ def test_one_detected_line_over_two_offset_map_lines_gives_each_its_own_points()
     assert len(lmap.landmarks) == 2
     ys = np.linspace(-5.0, 5.0, 101)
     points = np.column_stack([np.where(ys < 0.0, 13.0, 13.05), ys])
+    # One point sits at the other piece's offset but metres beyond that piece's extent: it
+    # belongs to the piece whose extent it is in.
+    points[10, 0] = 13.05
     spanning = _line_only_set([_wall_line(13.02, -5.0, 5.0, 101)], 101)
-    assoc, _ = lmap.associate(spanning, np.zeros(2))
+    # The scanner stands 0.5 m back and 0.2 m to the side: its points are moved by that.
+    translation = np.array([-0.5, 0.2])
+    assoc, _ = lmap.associate(_line_only_set([_wall_line(13.52, -5.2, 4.8, 101)], 101),
+                              translation)
     assert len(assoc.pairs) == 1 and assoc.line_options
     point_map = np.full(101, assoc.pairs[0][1])
-    split = lmap.assign_line_points(points, spanning.labels, point_map, assoc, np.zeros(2))
-    near = [int(np.argmin([abs(lm.geometry[2] - x) for lm in lmap.landmarks]))
-            for x in points[:, 0]]
-    assert split.tolist() == near
+    split = lmap.assign_line_points(points - translation, spanning.labels, point_map, assoc,
+                                    translation)
+    piece = {round(lm.geometry[2], 2): k for k, lm in enumerate(lmap.landmarks)}
+    assert split.tolist() == [piece[13.0] if y < 0.0 else piece[13.05] for y in ys]
     # A detection that only one map line passes the gates for keeps its pairing.
     alone = LandmarkMap(AssociationConfig())
     alone.initialise(_line_only_set([_wall_line(13.0, -5.0, 5.0, 40)], 40), np.zeros(2))

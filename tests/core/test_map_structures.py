@@ -122,6 +122,27 @@ def test_map_lines_that_are_one_wall_merge_over_their_points():
     assert merged.covariance[0, 0] < np.deg2rad(0.5) ** 2 / 1.9
 
 
+def test_pieces_far_along_a_wall_merge_although_their_offsets_differ():
+    # Two pieces of x = 13 seen 20–30 m to the side, each tilted 0.1° by its own angle error:
+    # measured from the origin their offsets differ by 9 cm (the lever), yet every end lies
+    # within 2 mm of the joint line.
+    rows = []
+    for tilt, (y0, y1) in ((0.1, (20.0, 25.0)), (-0.1, (26.0, 30.0))):
+        a = np.deg2rad(tilt)
+        n = np.array([np.cos(a), np.sin(a)])
+        mid = np.array([13.0, 0.5 * (y0 + y1)])
+        d = float(n @ mid)
+        t = np.array([n[1], -n[0]])
+        s = sorted(float(t @ np.array([13.0, y])) for y in (y0, y1))
+        rows.append([n[0], n[1], d, t[0], t[1], s[0], s[1]])
+    assert abs(rows[0][2] - rows[1][2]) > 0.05
+    m = LandmarkMap(AssociationConfig())
+    m.initialise(_line_set(rows), np.zeros(2))
+    assert len(m.landmarks) == 1
+    g = m.landmarks[0].geometry
+    assert abs(g[2] - 13.0) < 0.01 and g[6] - g[5] > 9.9
+
+
 def test_two_well_measured_walls_meeting_at_a_small_angle_stay_two_map_lines():
     # The real LMS511 room: two dense walls meet at 1.4° with offsets 2 cm apart. Merged,
     # neither fits and the laser yaw is biased by ~0.1° (5σ).
