@@ -204,7 +204,8 @@ def test_a_map_pillar_tracks_its_detected_radius_and_drops_if_it_is_unstable():
     m.initialise(arcs(rows[:, 2]), np.zeros(2))
     rng = np.random.default_rng(0)
     for k in range(cfg.promote_after_scans + 2):
-        # Pillars 0 and 1 are seen with 1 cm radius noise; 2 swings by ±8 cm (a corner).
+        # Pillar 0 is seen 2 cm larger than it was made, 1 with 1 cm of radius noise; 2 swings
+        # by ±8 cm (a corner).
         radii = rows[:, 2] + [0.52 - 0.50, *rng.normal(0, 0.01, 1), 0.08 * (-1) ** k]
         dets = arcs(radii)
         assoc = Association(tuple((i, i) for i in range(len(m.landmarks))), (), ())
