@@ -527,6 +527,9 @@ class LandmarkMap:
             self.refine_shape(rows, association.pairs, counts, np.asarray(translation))
         seen: set[int] = set()
         radius_seen: set[int] = set()
+        # A detection over several map lines (its points split among them) says nothing about
+        # where any one of them ends: it would stretch its pair over its neighbours.
+        spanning = {i for i, _ in association.line_options}
         for i, j in association.pairs:
             lm = self.landmarks[j]
             if j not in seen:
@@ -536,7 +539,7 @@ class LandmarkMap:
             if converged and lm.kind is LandmarkKind.ARC and j not in radius_seen:
                 radius_seen.add(j)
                 self._observe_radius(lm, float(rows[i][RADIUS]))
-            if converged and lm.kind is LandmarkKind.LINE:
+            if converged and lm.kind is LandmarkKind.LINE and i not in spanning:
                 row = rows[i]
                 g = lm.geometry
                 s = [float(g[TX] * e[0] + g[TY] * e[1]) for e in segment_ends(row)]

@@ -311,6 +311,11 @@ def test_one_detected_line_over_two_offset_map_lines_gives_each_its_own_points()
                                     translation)
     piece = {round(lm.geometry[2], 2): k for k, lm in enumerate(lmap.landmarks)}
     assert split.tolist() == [piece[13.0] if y < 0.0 else piece[13.05] for y in ys]
+    # And the update does not stretch the paired piece over its neighbour.
+    extents = [lm.geometry[5:7].copy() for lm in lmap.landmarks]
+    lmap.update(_line_only_set([_wall_line(13.52, -5.2, 4.8, 101)], 101), assoc, translation,
+                0.0, 0.04, converged=True)
+    assert all(np.array_equal(lm.geometry[5:7], e) for lm, e in zip(lmap.landmarks, extents))
     # A detection that only one map line passes the gates for keeps its pairing.
     alone = LandmarkMap(AssociationConfig())
     alone.initialise(_line_only_set([_wall_line(13.0, -5.0, 5.0, 40)], 40), np.zeros(2))
