@@ -25,7 +25,8 @@ from numpy.typing import NDArray
 from .config.association import AssociationConfig
 from .landmarks.geometry import (
     CX, CY, KIND_ARC, KIND_LINE, NX, NY, OFFSET, RADIUS, ROW_SIZE, S_MAX, S_MIN, TX, TY,
-    CENTRE, NORMAL, TANGENT, kind_code, line_point, segment_ends,
+    CENTRE, NORMAL, TANGENT, collinear_angle_tolerance, kind_code, line_point, normal_angle,
+    segment_ends,
 )
 from .landmarks.types import LandmarkKind, LandmarkSet
 
@@ -295,11 +296,6 @@ class _Candidate:
     last_scan: int = 0
     points: float = 0.0
     """Lines: points of its latest sighting."""
-
-
-def _angle(ga: NDArray[np.float64], gb: NDArray[np.float64]) -> float:
-    """Angle between two line rows' directions (either sense), rad."""
-    return float(np.arccos(min(abs(float(ga[NORMAL] @ gb[NORMAL])), 1.0)))
 
 
 def _joint_line(la: MapLandmark, lb: MapLandmark) -> NDArray[np.float64]:
@@ -677,7 +673,8 @@ class LandmarkMap:
         ga, gb = la.geometry, lb.geometry
         # Two walls of a room meeting at 1.4°, each well measured, are two lines however
         # close their offsets: the angle tolerance is statistical, floored and capped.
-        if _angle(ga, gb) > self._angle_tolerance(la.covariance[0, 0] + lb.covariance[0, 0]):
+        variance = la.covariance[0, 0] + lb.covariance[0, 0]
+        if normal_angle(ga[NORMAL], gb[NORMAL]) > self._angle_tolerance(variance):
             return None
         # No test on the offsets d themselves: measured from the origin, they differ by the
         # angle error times the lever along the wall (12.95 vs 13.04 m for two pieces 25 m
@@ -693,7 +690,8 @@ class LandmarkMap:
         # The joint line must also run along each piece: two parallel, well-measured pieces
         # 5 cm apart would otherwise be bridged by a line tilted between them.
         for lm in (la, lb):
-            if _angle(joint, lm.geometry) > self._angle_tolerance(lm.covariance[0, 0]):
+            tolerance = self._angle_tolerance(lm.covariance[0, 0])
+            if normal_angle(joint[NORMAL], lm.geometry[NORMAL]) > tolerance:
                 return None
         return joint
 
@@ -701,9 +699,9 @@ class LandmarkMap:
         """``line_merge_angle_sigmas`` σ of an angle with ``variance`` (rad²), floored and
         capped by ``line_merge_angle_floor_deg`` and ``line_merge_angle_deg``, rad."""
         cfg = self.cfg
-        return min(np.deg2rad(cfg.line_merge_angle_deg),
-                   max(np.deg2rad(cfg.line_merge_angle_floor_deg),
-                       cfg.line_merge_angle_sigmas * float(np.sqrt(variance))))
+        return collinear_angle_tolerance(variance, sigmas=cfg.line_merge_angle_sigmas,
+                                         floor_deg=cfg.line_merge_angle_floor_deg,
+                                         cap_deg=cfg.line_merge_angle_deg)
 
     def _replace_by_join(self, a: int, b: int, joint: NDArray[np.float64]) -> None:
         la, lb = self.landmarks[a], self.landmarks[b]

@@ -66,6 +66,21 @@ def segment_ends(rows: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArra
     return start, end
 
 
+def normal_angle(na: NDArray[np.float64], nb: NDArray[np.float64]) -> float:
+    """Angle between two lines' unit normals, in either sense, rad."""
+    return float(np.arccos(min(abs(float(na @ nb)), 1.0)))
+
+
+def collinear_angle_tolerance(
+    variance: float, *, sigmas: float, floor_deg: float, cap_deg: float
+) -> float:
+    """How far two line directions may differ and still be one physical line: ``sigmas``
+    standard deviations of an angle with ``variance`` (rad²), at least ``floor_deg`` and at
+    most ``cap_deg``, rad. Statistical, so two well-measured walls meeting at 1.4° stay two
+    lines while short noisy pieces of one wall merge."""
+    return min(np.deg2rad(cap_deg), max(np.deg2rad(floor_deg), sigmas * float(np.sqrt(variance))))
+
+
 @numba.njit(cache=True, inline="always")
 def line_point(g, s):  # pragma: no cover - compiled
     """The point at along-line coordinate ``s`` of line row ``g`` → (a, b), m (the compiled

@@ -26,6 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..config.landmarks import LandmarkConfig
+from .geometry import collinear_angle_tolerance, normal_angle
 
 
 def _tls(p: NDArray[np.float64]) -> tuple[NDArray[np.float64], float, float]:
@@ -102,11 +103,11 @@ def _mergeable(a: NDArray[np.int64], b: NDArray[np.int64], pts: NDArray[np.float
     nb, _, rms_b = _tls(pts[b])
     # The normals must agree within their own uncertainty (two walls of a room meeting at
     # 1.4° are two lines, however close), floored and capped in degrees.
-    sd = np.sqrt(_angle_variance(pts[a], rms_a, cfg.noise_sigma_m)
-                 + _angle_variance(pts[b], rms_b, cfg.noise_sigma_m))
-    tol = min(np.deg2rad(mcfg.angle_deg),
-              max(np.deg2rad(mcfg.angle_floor_deg), mcfg.angle_sigmas * sd))
-    if np.arccos(min(abs(float(na @ nb)), 1.0)) > tol:
+    variance = (_angle_variance(pts[a], rms_a, cfg.noise_sigma_m)
+                + _angle_variance(pts[b], rms_b, cfg.noise_sigma_m))
+    tolerance = collinear_angle_tolerance(variance, sigmas=mcfg.angle_sigmas,
+                                          floor_deg=mcfg.angle_floor_deg, cap_deg=mcfg.angle_deg)
+    if normal_angle(na, nb) > tolerance:
         return False
     union = np.union1d(a, b)
     n, d, rms = _tls(pts[union])
