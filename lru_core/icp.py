@@ -307,11 +307,15 @@ def _landmark_residual(qx, qy, kind, g, extent_margin):  # pragma: no cover - co
 
 @numba.njit(cache=True)
 def _landmark_gn(pts, lm_index, kinds, geom, tx, ty, phi, max_iter, loss, k, max_corr,
-                 extent_margin, scale, min_dt, min_dphi, floor, bias,
+                 extent_margin, scale, min_dt, min_dphi, floor, bias, bias_correlation,
                  free_offset):  # pragma: no cover
     """Gauss–Newton of point-to-landmark residuals with robust weights. The covariance adds,
     per landmark, a range bias of σ = ``bias`` shared by its points (along each point's beam):
     a 200-point wall is then not reported as 14× better than a single point's σ/√n.
+    The biases of two landmarks are correlated by ``exp(−d / bias_correlation)``, d their
+    distance in (range, ``scale`` × bearing) as the scanner sees them: the systematic error
+    is smooth in range and beam angle, so legs at one range share most of theirs and it does
+    not average out over them (0 = independent landmarks).
     Lines flagged in ``free_offset`` (K,) get an unknown offset of their own (eliminated from
     the normal equations): they constrain the rotation by their direction, not the
     translation by their position.
@@ -332,6 +336,9 @@ def _landmark_gn(pts, lm_index, kinds, geom, tx, ty, phi, max_iter, loss, k, max
     hit = np.zeros(nk, dtype=np.bool_)
     se = np.zeros(nk)
     sw = np.zeros(nk)
+    s_range = np.zeros(nk)
+    s_cos = np.zeros(nk)
+    s_sin = np.zeros(nk)
     converged = False
     it = 0
     ee = 0.0
@@ -352,6 +359,9 @@ def _landmark_gn(pts, lm_index, kinds, geom, tx, ty, phi, max_iter, loss, k, max
         hit[:] = False
         se[:] = 0.0
         sw[:] = 0.0
+        s_range[:] = 0.0
+        s_cos[:] = 0.0
+        s_sin[:] = 0.0
         ee = 0.0
         e2 = 0.0
         wsum = 0.0
@@ -399,6 +409,10 @@ def _landmark_gn(pts, lm_index, kinds, geom, tx, ty, phi, max_iter, loss, k, max
             hit[m] = True
             se[m] += w * e
             sw[m] += w
+            if rr > 0.0:
+                s_range[m] += w * rr
+                s_cos[m] += w * rx / rr
+                s_sin[m] += w * ry / rr
         a[1, 0] = a[0, 1]
         a[2, 0] = a[0, 2]
         a[2, 1] = a[1, 2]
@@ -440,6 +454,21 @@ def _landmark_gn(pts, lm_index, kinds, geom, tx, ty, phi, max_iter, loss, k, max
         for p in range(3):
             for q in range(3):
                 sb[p, q] += sja[m, p] * sja[m, q]
+    if bias_correlation > 0.0:
+        # Σ_kl C_kl s_k s_lᵀ: the pairs' share (the diagonal C_kk = 1 is above).
+        for m in range(nk):
+            if sw[m] <= 0.0:
+                continue
+            for o in range(m + 1, nk):
+                if sw[o] <= 0.0:
+                    continue
+                dr = s_range[m] / sw[m] - s_range[o] / sw[o]
+                dth = np.arctan2(s_sin[m] * s_cos[o] - s_cos[m] * s_sin[o],
+                                 s_cos[m] * s_cos[o] + s_sin[m] * s_sin[o])
+                corr = np.exp(-np.sqrt(dr * dr + (scale * dth) ** 2) / bias_correlation)
+                for p in range(3):
+                    for q in range(3):
+                        sb[p, q] += corr * (sja[m, p] * sja[o, q] + sja[o, p] * sja[m, q])
     cov, info, cov_bias = _sandwich(a_red, sb, sig2, b2, scale)
     mean_res = np.full(nk, np.nan)
     for m in range(nk):
@@ -518,7 +547,7 @@ def align_to_landmarks(
         pts, idx, kd, geom, float(t[0]), float(t[1]), phi, cfg.landmark_iterations,
         _LOSS[cfg.robust_loss], cfg.robust_scale_m, cfg.max_correspondence_m, extent_margin_m,
         cfg.observability_length_m, cfg.min_update_m, np.deg2rad(cfg.min_update_deg),
-        cfg.noise_floor_m, cfg.landmark_bias_sigma_m, free,
+        cfg.noise_floor_m, cfg.landmark_bias_sigma_m, cfg.landmark_bias_correlation_m, free,
     )
     return IcpResult(
         angle=float(phi),

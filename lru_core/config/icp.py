@@ -64,6 +64,17 @@ class IcpConfig(StrictModel):
             "fit; 0 = independent points only."
         ),
     )
+    landmark_bias_correlation_m: float = Field(
+        1.5,
+        ge=0.0,
+        description=(
+            "Distance over which two landmarks' range biases decorrelate (e^-1), m, measured "
+            "as the scanner sees them: range, and bearing × observability_length_m. The "
+            "systematic error is smooth in range and beam angle, so legs at one range share "
+            "most of it and their mean is not 1/√N better than one leg; 0 = independent "
+            "landmarks."
+        ),
+    )
     xz_vertical_lines: Literal["ignore", "direction", "full"] = Field(
         "ignore",
         description=(

@@ -167,3 +167,59 @@ def test_bad_shapes_are_typed_errors():
         align(np.zeros((2, 2)), np.zeros((5, 2)))
     with pytest.raises(IcpError):
         align_to_landmarks(np.zeros((5, 2)), np.zeros(4, int), np.zeros(1, int), np.zeros((1, 7)))
+
+
+def _pillar_front(centre, radius, n=24):
+    """Points on the half of a pillar that faces a scanner at the origin."""
+    towards = np.arctan2(-centre[1], -centre[0])
+    a = towards + np.linspace(-np.pi / 3, np.pi / 3, n)
+    return np.column_stack([centre[0] + radius * np.cos(a), centre[1] + radius * np.sin(a)])
+
+
+def _four_legs():
+    """Four legs 10–11 m away within ±20° (a jacket seen from the stern)."""
+    centres = np.array([[10.0, -3.5], [10.5, -1.2], [10.5, 1.2], [10.0, 3.5]])
+    pts = np.concatenate([_pillar_front(c, 0.5) for c in centres])
+    labels = np.repeat(np.arange(4), 24)
+    geom = np.array([[c[0], c[1], 0.5, 0, 0, 0, 0] for c in centres])
+    return centres, pts, labels, np.full(4, KIND_ARC), geom
+
+
+def test_landmark_range_biases_correlate_over_their_distance_as_the_scanner_sees_them():
+    centres, pts, labels, kinds, geom = _four_legs()
+
+    def bias_cov(correlation_m):
+        cfg = IcpConfig(landmark_bias_correlation_m=correlation_m)
+        return align_to_landmarks(pts, labels, kinds, geom, None, cfg).bias_covariance
+
+    independent, default, shared = bias_cov(0.0), bias_cov(1.5), bias_cov(1e6)
+    sigma = IcpConfig().landmark_bias_sigma_m
+    # One bias shared by all four legs moves every centre along its ray (mostly x): the fit's
+    # x is off by about that bias, not by bias/√4, and a shared bias hardly turns the scan.
+    assert np.sqrt(shared[0, 0]) > 0.9 * sigma
+    assert np.sqrt(independent[0, 0]) < 0.6 * sigma
+    assert shared[2, 2] < 0.2 * independent[2, 2]
+    # The default lies between: these legs are 1–2.6 m apart as the scanner sees them.
+    assert independent[0, 0] < default[0, 0] < shared[0, 0]
+
+    # Monte Carlo: per-landmark biases drawn with exactly that correlation, applied along the
+    # beams of noise-free points, scatter the fit as its bias covariance says.
+    cfg = IcpConfig()
+    r = np.linalg.norm(centres, axis=1)
+    bearing = np.arctan2(centres[:, 1], centres[:, 0])
+    dist = np.hypot(r[:, None] - r[None, :],
+                    cfg.observability_length_m * (bearing[:, None] - bearing[None, :]))
+    chol = np.linalg.cholesky(sigma**2 * np.exp(-dist / cfg.landmark_bias_correlation_m))
+    rng = np.random.default_rng(11)
+    fits = []
+    for _ in range(300):
+        b = chol @ rng.standard_normal(4)
+        rays = pts / np.linalg.norm(pts, axis=1, keepdims=True)
+        moved = pts + b[labels, None] * rays
+        res = align_to_landmarks(moved, labels, kinds, geom, None, cfg)
+        fits.append([*res.translation, res.angle])
+    empirical = np.cov(np.array(fits).T)
+    predicted = align_to_landmarks(pts, labels, kinds, geom, None, cfg).bias_covariance
+    for axis in range(3):
+        ratio = np.sqrt(empirical[axis, axis] / predicted[axis, axis])
+        assert 0.8 < ratio < 1.25, (axis, ratio)
