@@ -370,14 +370,15 @@ class FusionConfig(StrictModel):
     )
 
     map_noise_in_anchor: bool = Field(
-        False,
+        True,
         description="ESKF: at a scanner's first measurement against its map, add that "
         "measurement's R (in pose components) to the map anchor's covariance. The map is one "
         "scan, so that scan's noise and systematic range error are frozen into it and never "
-        "average out; without this the output's σ shrinks below that offset. Off by default: "
-        "on the jacket it makes sway honest (67 → 98 % within ±2σ) and more accurate, but it "
-        "lets the thesis sines' yaw wander (sway p95 1.58 → 2.36 cm) and costs yaw coverage "
-        "on the jacket and the occlusion (README, issue 11) (on/off).",
+        "average out; without this the output's σ shrinks below that offset. On by default "
+        "since the landmark biases correlate (icp.landmark_bias_correlation_m): on the 18 "
+        "cases 14 instead of 10 have an honest covariance, and on the random populations "
+        "(seeds 1 and 2) 9 instead of 6 runs of 40 meet every target; the thesis sines' "
+        "sway p95 grows 1.40 → 1.84 cm, within the 2 cm target (README, issue 11) (on/off).",
     )
 
     # Status.

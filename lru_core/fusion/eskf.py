@@ -98,7 +98,7 @@ chi-square gate compares the innovation with ``S + R_systematic``
 (``gate.systematic_in_gate``): the bias state is trusted only as far as the view has moved,
 and the scans scatter about the state by the whole R. The map itself is one scan, so that
 scan's R (in pose components) is added to its anchor at the scanner's first measurement
-(``map_noise_in_anchor``, off by default: see its description): its error is frozen
+(``map_noise_in_anchor``, on by default: see its description): its error is frozen
 into the map and never averages out.
 """
 
