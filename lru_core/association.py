@@ -526,6 +526,7 @@ class LandmarkMap:
         # A detection over several map lines (its points split among them) says nothing about
         # where any one of them ends: it would stretch its pair over its neighbours.
         spanning = {i for i, _ in association.line_options}
+        extent_grew = False
         for i, j in association.pairs:
             lm = self.landmarks[j]
             if j not in seen:
@@ -544,12 +545,24 @@ class LandmarkMap:
                     g[S_MIN], g[S_MAX] = min(g[S_MIN], min(s)), max(g[S_MAX], max(s))
                     lm.geometry = g
                     self._arrays = None
+                    extent_grew = True
         for j in association.missed:
-            self.landmarks[j].misses += 1
+            if self._got_split_points(j, association, mean_residuals):
+                # Not paired, but a spanning detection's points fitted it: it was seen.
+                lm = self.landmarks[j]
+                lm.hits += 1
+                lm.last_seen_t = t
+                seen.add(j)
+            else:
+                self.landmarks[j].misses += 1
         if converged and mean_residuals is not None and len(seen) >= 3:
             self._drop_inconsistent(seen, mean_residuals)
         if converged:
             self._drop_unstable_radii()
+        if extent_grew:
+            # Two pieces of one wall become mergeable when their extents grow to meet, not
+            # only when a new line is added.
+            self._merge_lines()
         if not self.cfg.allow_new_landmarks:
             return
         if not converged:
@@ -609,6 +622,19 @@ class LandmarkMap:
             lm.geometry = new[k]
             lm.refinements += 1
         self._arrays = None
+
+    @staticmethod
+    def _got_split_points(
+        j: int, association: Association, mean_residuals: NDArray[np.float64] | None
+    ) -> bool:
+        """Map landmark ``j``, unpaired, is one of a spanning detection's lines
+        (:attr:`Association.line_options`) and the fit used points on it (its mean residual
+        is a number)."""
+        if mean_residuals is None or j >= mean_residuals.shape[0]:
+            return False
+        if not any(j in js for _, js in association.line_options):
+            return False
+        return bool(np.isfinite(mean_residuals[j]))
 
     def _observe_radius(self, lm: MapLandmark, radius: float) -> None:
         """One more detected radius of map pillar ``lm``: its running mean (window

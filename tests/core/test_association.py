@@ -321,3 +321,57 @@ def test_one_detected_line_over_two_offset_map_lines_gives_each_its_own_points()
     alone.initialise(_line_only_set([_wall_line(13.0, -5.0, 5.0, 40)], 40), np.zeros(2))
     assoc, _ = alone.associate(spanning, np.zeros(2))
     assert not assoc.line_options
+
+
+def test_a_map_line_fitted_only_through_a_spanning_detection_counts_as_seen():
+    # Two pieces of one wall, one detection over both: it is paired with one piece, the
+    # other gets its points through the split. That piece was seen, not missed.
+    lmap = LandmarkMap(AssociationConfig())
+    lmap.initialise(_line_only_set([_wall_line(13.0, -5.0, -1.0, 40),
+                                    _wall_line(13.05, 1.0, 5.0, 40, 40)], 80), np.zeros(2))
+    detection = _line_only_set([_wall_line(13.02, -5.0, 5.0, 101)], 101)
+    assoc, _ = lmap.associate(detection, np.zeros(2))
+    (paired,) = {j for _, j in assoc.pairs}
+    other = 1 - paired
+    assert assoc.missed == (other,) and assoc.line_options
+
+    fitted_both = np.array([0.001, -0.002])
+    lmap.update(detection, assoc, np.zeros(2), 0.0, 0.04, converged=True,
+                mean_residuals=fitted_both)
+    assert [lm.misses for lm in lmap.landmarks] == [0, 0]
+    assert lmap.landmarks[other].hits == lmap.landmarks[paired].hits == 1
+    assert lmap.landmarks[other].last_seen_t == 0.04
+
+    # Without points on it in the fit (nan residual), it was missed.
+    fitted_one = np.full(2, np.nan)
+    fitted_one[paired] = 0.001
+    lmap.update(detection, assoc, np.zeros(2), 0.0, 0.08, converged=True,
+                mean_residuals=fitted_one)
+    assert lmap.landmarks[other].misses == 1 and lmap.landmarks[other].hits == 1
+
+
+def test_two_pieces_of_a_wall_merge_once_their_extents_grow_to_meet():
+    # Seen first with 5 m between them (beyond line_merge_gap_m 4 m), the pieces stay two
+    # map lines; later scans see more of the first piece, and once the gap is within the
+    # limit they are one line.
+    cfg = AssociationConfig()
+    lmap = LandmarkMap(cfg)
+    lmap.initialise(_line_only_set([_wall_line(13.0, -8.0, -3.0, 40),
+                                    _wall_line(13.0, 2.0, 7.0, 40, 40)], 80), np.zeros(2))
+    assert len(lmap.landmarks) == 2
+    # Reaches to 1.5 m short of the second piece's extent margin: paired with the first only.
+    longer = _line_only_set([_wall_line(13.0, -8.0, -1.0, 60)], 60)
+    assoc, _ = lmap.associate(longer, np.zeros(2))
+    assert len(assoc.pairs) == 1 and not assoc.line_options
+    lmap.update(longer, assoc, np.zeros(2), 0.0, 0.04, converged=True)
+    assert len(lmap.landmarks) == 1
+    (wall,) = lmap.landmarks
+    assert wall.geometry[5:7].tolist() == [-7.0, 8.0]  # s = −y along the tangent (0, −1)
+    assert abs(wall.geometry[2] - 13.0) < 1e-9
+    # Not converged: extents do not grow, so nothing merges.
+    again = LandmarkMap(cfg)
+    again.initialise(_line_only_set([_wall_line(13.0, -8.0, -3.0, 40),
+                                     _wall_line(13.0, 2.0, 7.0, 40, 40)], 80), np.zeros(2))
+    assoc, _ = again.associate(longer, np.zeros(2))
+    again.update(longer, assoc, np.zeros(2), 0.0, 0.04, converged=False)
+    assert len(again.landmarks) == 2
