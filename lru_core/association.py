@@ -521,40 +521,8 @@ class LandmarkMap:
             labels = detections.labels
             counts = np.bincount(labels[labels >= 0], minlength=rows.shape[0]).astype(float)
             self.refine_shape(rows, association.pairs, counts, np.asarray(translation))
-        seen: set[int] = set()
-        radius_seen: set[int] = set()
-        # A detection over several map lines (its points split among them) says nothing about
-        # where any one of them ends: it would stretch its pair over its neighbours.
-        spanning = {i for i, _ in association.line_options}
-        extent_grew = False
-        for i, j in association.pairs:
-            lm = self.landmarks[j]
-            if j not in seen:
-                lm.hits += 1
-                lm.last_seen_t = t
-                seen.add(j)
-            if converged and lm.kind is LandmarkKind.ARC and j not in radius_seen:
-                radius_seen.add(j)
-                self._observe_radius(lm, float(rows[i][RADIUS]))
-            if converged and lm.kind is LandmarkKind.LINE and i not in spanning:
-                row = rows[i]
-                g = lm.geometry
-                s = [float(g[TX] * e[0] + g[TY] * e[1]) for e in segment_ends(row)]
-                if min(s) < g[S_MIN] or max(s) > g[S_MAX]:
-                    g = g.copy()
-                    g[S_MIN], g[S_MAX] = min(g[S_MIN], min(s)), max(g[S_MAX], max(s))
-                    lm.geometry = g
-                    self._arrays = None
-                    extent_grew = True
-        for j in association.missed:
-            if self._got_split_points(j, association, mean_residuals):
-                # Not paired, but a spanning detection's points fitted it: it was seen.
-                lm = self.landmarks[j]
-                lm.hits += 1
-                lm.last_seen_t = t
-                seen.add(j)
-            else:
-                self.landmarks[j].misses += 1
+        seen, extent_grew = self._book_pairs(association, rows, t, converged)
+        self._book_missed(association, mean_residuals, t, seen)
         if converged and mean_residuals is not None and len(seen) >= 3:
             self._drop_inconsistent(seen, mean_residuals)
         if converged:
@@ -622,6 +590,53 @@ class LandmarkMap:
             lm.geometry = new[k]
             lm.refinements += 1
         self._arrays = None
+
+    def _book_pairs(
+        self, association: Association, rows: NDArray[np.float64], t: float, converged: bool
+    ) -> tuple[set[int], bool]:
+        """Hits, radii and line extents of the paired map landmarks; returns the map indices
+        seen and whether a line's extent grew."""
+        seen: set[int] = set()
+        radius_seen: set[int] = set()
+        # A detection over several map lines (its points split among them) says nothing about
+        # where any one of them ends: it would stretch its pair over its neighbours.
+        spanning = {i for i, _ in association.line_options}
+        extent_grew = False
+        for i, j in association.pairs:
+            lm = self.landmarks[j]
+            if j not in seen:
+                lm.hits += 1
+                lm.last_seen_t = t
+                seen.add(j)
+            if converged and lm.kind is LandmarkKind.ARC and j not in radius_seen:
+                radius_seen.add(j)
+                self._observe_radius(lm, float(rows[i][RADIUS]))
+            if converged and lm.kind is LandmarkKind.LINE and i not in spanning:
+                row = rows[i]
+                g = lm.geometry
+                s = [float(g[TX] * e[0] + g[TY] * e[1]) for e in segment_ends(row)]
+                if min(s) < g[S_MIN] or max(s) > g[S_MAX]:
+                    g = g.copy()
+                    g[S_MIN], g[S_MAX] = min(g[S_MIN], min(s)), max(g[S_MAX], max(s))
+                    lm.geometry = g
+                    self._arrays = None
+                    extent_grew = True
+        return seen, extent_grew
+
+    def _book_missed(
+        self, association: Association, mean_residuals: NDArray[np.float64] | None, t: float,
+        seen: set[int],
+    ) -> None:
+        """Misses of the unpaired map landmarks, except a line that a spanning detection's
+        points fitted: that one was seen (added to ``seen``)."""
+        for j in association.missed:
+            if self._got_split_points(j, association, mean_residuals):
+                lm = self.landmarks[j]
+                lm.hits += 1
+                lm.last_seen_t = t
+                seen.add(j)
+            else:
+                self.landmarks[j].misses += 1
 
     @staticmethod
     def _got_split_points(
