@@ -273,6 +273,7 @@ class ScanMatcher:
         )
         self._rotation_mount = self.mount.rotation
         self._box_set = BoxSet.of(cfg.preprocess.boxes_for(scanner))
+        self._landmark_cfg = cfg.landmarks.for_plane(self.projection)
         self.rng = np.random.default_rng([cfg.landmarks.seed, zlib.crc32(scanner.encode())])
         self._thesis = cfg.icp.matching == "thesis"
         self._systematic_sigma = np.array(
@@ -331,7 +332,7 @@ class ScanMatcher:
         viewpoint = scanner_origin_in_plane(self.mount, rpy, self.projection)
         seed_t = plane_position(position, self.projection)
         dets = detect_landmarks(
-            pre.points, pre.beam_index, self.cfg.landmarks, self.rng, viewpoint, scan.step_rad,
+            pre.points, pre.beam_index, self._landmark_cfg, self.rng, viewpoint, scan.step_rad,
             predicted=None if is_reference else self._predicted_map(seed_t),
             extent_margin_m=self.cfg.association.line_extent_margin_m,
         )

@@ -231,12 +231,34 @@ class ArcRansacConfig(StrictModel):
         return self
 
 
+class XzLineConfig(StrictModel):
+    """Line settings of the vertical scanner's x–z plane where they differ from ``line``
+    (None: as ``line``). Meant for heave from what real structures offer (issue 11): there
+    the horizontal surfaces are slab edges and undersides seen steeply from below or above,
+    where at 20° grazing the beams land ~3× as far apart as on a face seen square (a 0.8 m
+    underside at 11 m is 7–8 points), and the near-vertical lines of legs, boxes and walls,
+    which the fit ignores (``icp.xz_vertical_lines``), take the line slots first. Not set by
+    default: with min_inliers 6 and max_count 6 heave was lost on 18 instead of 31 of the
+    80 random-population runs, but pitch p95 exceeded 0.1° on 10 instead of 4 and 5 more
+    runs were over-confident (README, *Heave from slab undersides*)."""
+
+    min_inliers: int | None = Field(
+        None, ge=2, description="Minimum inliers of a line in x–z (None: line.min_inliers)."
+    )
+    max_count: int | None = Field(
+        None, ge=0, le=50, description="Lines searched per x–z scan (None: line.max_count)."
+    )
+
+
 class LandmarkConfig(StrictModel):
     """Settings for RANSAC line and arc detection (thesis table 4.1)."""
 
     seed: int = Field(0, ge=0, description="Seed of the RANSAC random generator (deterministic).")
     line: LineRansacConfig = Field(LineRansacConfig(), description="RANSAC line settings.")
     arc: ArcRansacConfig = Field(ArcRansacConfig(), description="RANSAC arc settings.")
+    xz_line: XzLineConfig = Field(
+        XzLineConfig(), description="Line settings of the vertical scanner's x–z plane."
+    )
     line_merge: LineMergeConfig = Field(
         LineMergeConfig(), description="Growing and merging collinear line pieces."
     )
@@ -289,3 +311,11 @@ class LandmarkConfig(StrictModel):
             "from a fit of the explained points is the next step."
         ),
     )
+
+    def for_plane(self, projection: str) -> "LandmarkConfig":
+        """The settings a scanner projecting into ``projection`` ('xy' or 'xz') detects
+        with: in x–z, ``line`` with ``xz_line``'s values."""
+        overrides = self.xz_line.model_dump(exclude_none=True)
+        if projection != "xz" or not overrides:
+            return self
+        return self.model_copy(update={"line": self.line.model_copy(update=overrides)})
