@@ -166,6 +166,15 @@ class LaserBiasConfig(StrictModel):
         description="The bias process steps once the view has moved this far since its last "
         "step, so that the measurements' millimetre noise does not add up to a distance, m.",
     )
+    output_floor: bool = Field(
+        True,
+        description="The output's variance per axis is at least the bias's at the current "
+        "view, (1 - e^(-d/L)) Σ (d the view's distance from the map's, the scanners "
+        "combined as information). The bias steps along the view's path, so a vessel "
+        "swinging back and forth averages one bias as fresh noise; the slow part the IMU "
+        "cannot separate from the pose stays in the error. Only the reported σ changes, "
+        "not the pose (on/off).",
+    )
 
 
 class RecoveryConfig(StrictModel):

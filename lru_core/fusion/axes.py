@@ -122,22 +122,10 @@ class AxisTracker:
         Row and column are scaled together: correlations and positive definiteness stay."""
         if not unmeasured or float(t) - self._last_any > self._after_s:
             return covariance
-        # Plain floats, and a copy only when an axis is raised: this runs on every output.
-        widened = None
+        floors = [0.0] * 6
         for a in unmeasured:
-            floor = self._floors[a]
-            variance = float(covariance[a, a])
-            if variance >= floor * floor:
-                continue
-            if widened is None:
-                widened = covariance.copy()
-            if variance > 0.0:
-                scale = floor / math.sqrt(variance)
-                widened[a, :] *= scale  # (a, a) gets scale², the cross terms scale
-                widened[:, a] *= scale
-            else:
-                widened[a, a] = floor * floor
-        return covariance if widened is None else widened
+            floors[a] = self._floors[a] * self._floors[a]
+        return raise_variances(covariance, floors)
 
     def unmeasured(
         self, t: float, position_sigmas: Sequence[float] | None = None
@@ -158,6 +146,30 @@ class AxisTracker:
                 if sigma > lost:
                     mask |= 1 << a
         return _AXIS_SETS[mask & ~self._never & 63]
+
+
+def raise_variances(
+    covariance: NDArray[np.float64], floors: Sequence[float]
+) -> NDArray[np.float64]:
+    """``covariance`` (6×6) with every diagonal element raised to at least ``floors`` (6,),
+    row and column scaled together so that the correlations and positive definiteness stay;
+    ``covariance`` itself when nothing is raised. Plain floats and a copy only when needed:
+    this runs on every output."""
+    raised = None
+    for a in range(6):
+        floor = float(floors[a])
+        variance = float(covariance[a, a])
+        if variance >= floor:
+            continue
+        if raised is None:
+            raised = covariance.copy()
+        if variance > 0.0:
+            scale = math.sqrt(floor / variance)
+            raised[a, :] *= scale  # (a, a) gets scale², the cross terms scale
+            raised[:, a] *= scale
+        else:
+            raised[a, a] = floor
+    return covariance if raised is None else raised
 
 
 def as_floats(values: Sequence[float]) -> list[float]:

@@ -118,6 +118,7 @@ from ..types import ImuSample, Mount, Pose, PoseMeasurement, PoseStatus
 from ._kernels import kalman_update, pose_covariance, rotate_attitude_error, split_systematic
 from ._kernels import propagate as _propagate_kernel
 from ._so3 import exp_so3, log_so3, orthonormalise, rpy_from_global_error_jacobian
+from .axes import raise_variances
 from .consistency import (
     AXIS_NAMES,
     REASON_COAST,
@@ -323,6 +324,10 @@ class Eskf(FilterBookkeeping):
         self._events: deque[FusionEvent] = deque(maxlen=256)
         self._map_noise_added: set[int] = set()
         """Slots whose anchor already holds its map's own scan noise (``map_noise_in_anchor``)."""
+        self._bias_floors: dict[int, list[float]] = {}
+        """Slot → its laser bias's variance per pose axis at its last view."""
+        self._bias_floor: list[float] | None = None
+        """The output's variance floor per axis from all slots (``laser_bias.output_floor``)."""
 
     # ------------------------------------------------------------------ properties
     @property
@@ -387,6 +392,8 @@ class Eskf(FilterBookkeeping):
         self._P = P
         self._anchor_slots.clear()
         self._map_noise_added.clear()
+        self._bias_floors.clear()
+        self._bias_floor = None
         self._sync_size()
         self._t = self._imu_t = float(t)
         self._f_last, self._w_last = body[-1]
@@ -893,6 +900,8 @@ class Eskf(FilterBookkeeping):
             if not passed:
                 return _UpdateOutcome(y=y, S=S, K=K, nis=nis, threshold=threshold, accepted=False)
         self._P = P_new
+        if bias is not None and slot is not None and self.cfg.laser_bias.output_floor:
+            self._note_bias_floor(slot, m, bias)
         if step is not None:
             # b ← φ b, and the view the next step is measured from moves on.
             x.laser_bias[slot] *= step[0]
@@ -900,6 +909,30 @@ class Eskf(FilterBookkeeping):
         # x ← x ⊕ δx, then P ← G P Gᵀ with the reset Jacobian G = I + [½ δθ]×.
         self._inject(dx)
         return _UpdateOutcome(y=y, S=S, K=K, nis=nis, threshold=threshold, accepted=True)
+
+    def _note_bias_floor(self, slot: int, m: PoseMeasurement, bias: _BiasTerms) -> None:
+        """The laser bias's variance at ``m``'s view, ``(1 − e^(−d/L)) Σ`` (d the view's
+        distance from the map's), per axis, as a floor under the output's covariance
+        (``laser_bias.output_floor``).
+
+        The bias state steps along the view's *path*, so a vessel moving back and forth
+        decorrelates it on every swing, and the filter averages what is one bias at one
+        view (the same view gives the same error) as if it were fresh noise. On the
+        jacket the surge error grew to 0.7 cm as the vessel drifted 0.8 m while σ_x said
+        0.2 cm. Stepping along the distance instead made the filter believe a constant
+        bias and was worse (README). What the IMU cannot separate from the pose, the slow
+        part of the bias, is at least this floor."""
+        length = self.cfg.laser_bias.correlation_length_m
+        d = float(np.linalg.norm(bias.row_weight * _view_offset(m, self._x.map_view[slot])))
+        grown = 1.0 - math.exp(-d / length)
+        self._bias_floors[slot] = (grown * np.diag(bias.pose_cov)).tolist()
+        # Per axis, the scanners that see it combine as information (marginals: a floor,
+        # not a second filter; six floats, not a 6×6 inverse, on every update).
+        floor = []
+        for a in range(6):
+            information = sum(1.0 / f[a] for f in self._bias_floors.values() if f[a] > 0.0)
+            floor.append(1.0 / information if information > 0.0 else 0.0)
+        self._bias_floor = floor
 
     def _decorrelated_bias(
         self, slot: int, m: PoseMeasurement, bias: _BiasTerms
@@ -1155,6 +1188,8 @@ class Eskf(FilterBookkeeping):
         rpy = matrix_to_rpy(R)
         # The output pose depends on the core states only (position and attitude error).
         cov = pose_covariance(self._P, rpy_from_global_error_jacobian(rpy))
+        if self._bias_floor is not None:
+            cov = raise_variances(cov, self._bias_floor)
         status, unmeasured = self._tracker.judge(t, self._position_sigmas())
         return Pose(
             t=t, position=p, rpy=rpy, velocity=x.v.copy(), angular_rate=rate,

@@ -56,16 +56,18 @@ def _measurements(traj, t0: float, duration: float, rng) -> list[PoseMeasurement
     return out
 
 
-def _run(bias_enabled: bool, amplitude=(0.0, 1.0, 0.8), duration=40.0):
+def _run(bias_enabled: bool, amplitude=(0.0, 1.0, 0.8), duration=40.0, output_floor=True,
+         frequency_hz=(0.1, 0.12, 0.17)):
     rng = np.random.default_rng(SEED)
-    traj = sine_trajectory(amplitude_m=amplitude, frequency_hz=(0.1, 0.12, 0.17),
+    traj = sine_trajectory(amplitude_m=amplitude, frequency_hz=frequency_hz,
                            phase_rad=(0.0, 0.4, 1.1))
     t_imu = np.arange(0.0, duration, 0.01)
     imu = synth_imu(traj, t_imu, rng, ImuErrorModel())
     # Synthetic measurements relative to an exact map (zero error where it was built): no
     # map noise in the anchor.
-    flt = Eskf(FusionConfig(laser_bias=LaserBiasConfig(enabled=bias_enabled),
-                            map_noise_in_anchor=False))
+    flt = Eskf(FusionConfig(
+        laser_bias=LaserBiasConfig(enabled=bias_enabled, output_floor=output_floor),
+        map_noise_in_anchor=False))
     t0 = 0.2
     measurements = _measurements(traj, t0, duration, rng)
     bias_var = {}
@@ -77,6 +79,7 @@ def _run(bias_enabled: bool, amplitude=(0.0, 1.0, 0.8), duration=40.0):
     run = run_filter(flt, imu, measurements, anchor_maps=True, on_sample=sample_bias_variances)
     after = run.t > 5.0
     errors = run.position[after] - truth_pose(traj, run.t[after], t0)[:, :3]
+    _run.sigma = run.sigma[after, :3]
     return flt, np.abs(errors), bias_var
 
 
@@ -125,3 +128,24 @@ def test_a_rejected_measurement_leaves_the_bias_untouched():
     assert not report.accepted and report.reason == "chi2"
     np.testing.assert_array_equal(flt.nominal.laser_bias, before_bias)
     np.testing.assert_array_equal(flt.P, before_P)
+
+
+def test_the_output_sigma_covers_the_bias_that_the_swinging_view_keeps_returning_to():
+    # Slow swings of 1 m: the bias state steps along the path and is re-drawn on every
+    # swing, yet the same view gives the same error. The filter averages it as fresh noise
+    # and its own σ falls below the error; the floor (the bias's variance at the view's
+    # distance from the map's) covers it. Only σ changes, not the pose.
+    slow = (0.02, 0.025, 0.03)
+    _, err_plain, _ = _run(bias_enabled=True, output_floor=False, frequency_hz=slow)
+    sigma_plain = _run.sigma
+    _, err_floor, _ = _run(bias_enabled=True, output_floor=True, frequency_hz=slow)
+    sigma_floor = _run.sigma
+    np.testing.assert_array_equal(err_plain, err_floor)
+    assert np.all(sigma_floor >= sigma_plain - 1e-15)
+    y = 1  # the axis both the pattern and the swing move
+    within_plain = np.mean(err_plain[:, y] <= 2 * sigma_plain[:, y])
+    within_floor = np.mean(err_floor[:, y] <= 2 * sigma_floor[:, y])
+    assert within_plain < 0.9, within_plain
+    assert within_floor >= 0.95, within_floor
+    # Still a number a gangway can use: well below the systematic bound.
+    assert np.median(sigma_floor[:, y]) < SYSTEMATIC_M

@@ -138,7 +138,7 @@ def _ray_distances(obj, o, d):
     if isinstance(obj, Deck):
         with np.errstate(invalid="ignore", divide="ignore"):
             t = (obj.height - oz) / dz
-        x, y = ox + t * dx, oy + t * dy
+            x, y = ox + t * dx, oy + t * dy  # inf · 0 for beams parallel to the deck
         ok = (np.abs(dz) > 1e-12) & (t > 0) & (x >= obj.x0) & (x <= obj.x1)
         ok &= (y >= obj.y0) & (y <= obj.y1)
         return np.where(ok, t, np.inf)
