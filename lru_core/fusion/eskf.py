@@ -65,7 +65,10 @@ where the map was built; each time the scanner's view (its measurement's own z, 
 process over that distance s, ``b ← φ b``, ``P_bb ← φ² P_bb + (1 − φ²)(1 − e^(−d/L)) Σ``
 (φ = e^(−s/L), d the view's distance from the map's, Σ the measurement's ``R_systematic`` in
 pose components). The IMU then carries the motion over the bias's correlation length L while
-the laser keeps the long-term pose; b is bounded by Σ, so nothing drifts. Until the pose is
+the laser keeps the long-term pose; b is bounded by Σ, so nothing drifts. Because b steps
+along the path, a view that swings back and forth re-draws it although the same view gives
+the same error, so the output's variance per axis is kept at least ``(1 − e^(−d/L)) Σ``
+(``laser_bias.output_floor``; only σ, not the pose). Until the pose is
 OK the whole R is used as white noise (de-skew and levelling with an unknown prior make an
 error only the full R covers).
 
