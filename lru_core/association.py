@@ -389,6 +389,24 @@ class LandmarkMap:
             self._arrays = (kinds, geom)
         return self._arrays
 
+    def shape_covariances(self) -> NDArray[np.float64]:
+        """(K, 3) how uncertain each landmark's own geometry is (the ``shape_covariance`` of
+        :func:`lru_core.icp.align_to_landmarks`). An arc keeps the radius it was made with,
+        whose error is that detection's: ``[σ_r², 0, 0]``, σ_r its fit's or the scatter of
+        the radii detected since, whichever is larger. A line keeps its (angle, offset):
+        ``[σ_α², σ_d², σ_αd]`` of the detections it was made from. A short line seen
+        steeply (a slab underside in x–z) is then not read as an exact pitch."""
+        out = np.zeros((len(self.landmarks), 3))
+        for k, lm in enumerate(self.landmarks):
+            c = lm.covariance
+            if lm.kind is LandmarkKind.ARC:
+                scatter = lm.radius_sd
+                out[k, 0] = max(float(c[2, 2]),
+                                scatter * scatter if np.isfinite(scatter) else 0.0)
+            else:
+                out[k] = (c[0, 0], c[1, 1], c[0, 1])
+        return out
+
     def extent(self, margin: float) -> tuple[float, float, float, float] | None:
         """Bounding box ``(a_min, a_max, b_min, b_max)`` of the map grown by ``margin``, m."""
         if not self.landmarks:

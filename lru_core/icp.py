@@ -308,14 +308,18 @@ def _landmark_residual(qx, qy, kind, g, extent_margin):  # pragma: no cover - co
 @numba.njit(cache=True)
 def _landmark_gn(pts, lm_index, kinds, geom, tx, ty, phi, max_iter, loss, k, max_corr,
                  extent_margin, scale, min_dt, min_dphi, floor, bias, bias_correlation,
-                 free_offset):  # pragma: no cover
+                 free_offset, shape_cov):  # pragma: no cover
     """Gauss–Newton of point-to-landmark residuals with robust weights. The covariance adds,
     per landmark, a range bias of σ = ``bias`` shared by its points (along each point's beam):
     a 200-point wall is then not reported as 14× better than a single point's σ/√n.
     The biases of two landmarks are correlated by ``exp(−d / bias_correlation)``, d their
     distance in (range, ``scale`` × bearing) as the scanner sees them: the systematic error
     is smooth in range and beam angle, so legs at one range share most of theirs and it does
-    not average out over them (0 = independent landmarks).
+    not average out over them (0 = independent landmarks). ``shape_cov`` (K, 3) is each map
+    landmark's own uncertainty, independent between landmarks: an arc's radius variance
+    ``[σ_r², 0, 0]`` (a radius off by δr moves every residual on it by −δr), a line's
+    ``[σ_α², σ_d², σ_αd]`` (off by (δα, δd) it moves the residual at s = t·q along it by
+    −(s·δα + δd), as dn/dα = −t for t = (n_b, −n_a)).
     Lines flagged in ``free_offset`` (K,) get an unknown offset of their own (eliminated from
     the normal equations): they constrain the rotation by their direction, not the
     translation by their position.
@@ -328,6 +332,8 @@ def _landmark_gn(pts, lm_index, kinds, geom, tx, ty, phi, max_iter, loss, k, max
     a = np.zeros((3, 3))
     g = np.zeros(3)
     sja = np.zeros((nk, 3))
+    sjr = np.zeros((nk, 3))
+    sjs = np.zeros((nk, 3))
     sjf = np.zeros((nk, 3))
     sff = np.zeros(nk)
     sfe = np.zeros(nk)
@@ -353,6 +359,8 @@ def _landmark_gn(pts, lm_index, kinds, geom, tx, ty, phi, max_iter, loss, k, max
         a[:, :] = 0.0
         g[:] = 0.0
         sja[:, :] = 0.0
+        sjr[:, :] = 0.0
+        sjs[:, :] = 0.0
         sjf[:, :] = 0.0
         sff[:] = 0.0
         sfe[:] = 0.0
@@ -400,6 +408,9 @@ def _landmark_gn(pts, lm_index, kinds, geom, tx, ty, phi, max_iter, loss, k, max
             for p in range(3):
                 g[p] += w * j[p] * e
                 sja[m, p] += w * j[p] * av
+                sjr[m, p] += w * j[p]
+                if kinds[m] != KIND_ARC:
+                    sjs[m, p] += w * j[p] * (geom[m, TX] * qx + geom[m, TY] * qy)
                 for q in range(p, 3):
                     a[p, q] += w * j[p] * j[q]
             ee += w * e * e
@@ -469,7 +480,18 @@ def _landmark_gn(pts, lm_index, kinds, geom, tx, ty, phi, max_iter, loss, k, max
                 for p in range(3):
                     for q in range(3):
                         sb[p, q] += corr * (sja[m, p] * sja[o, q] + sja[o, p] * sja[m, q])
-    cov, info, cov_bias = _sandwich(a_red, sb, sig2, b2, scale)
+    sb *= b2
+    # Each map landmark's own error, independent between landmarks.
+    for m in range(nk):
+        va, vd, cad = shape_cov[m, 0], shape_cov[m, 1], shape_cov[m, 2]
+        for p in range(3):
+            for q in range(3):
+                if kinds[m] == KIND_ARC:
+                    sb[p, q] += va * sjr[m, p] * sjr[m, q]
+                else:
+                    sb[p, q] += (va * sjs[m, p] * sjs[m, q] + vd * sjr[m, p] * sjr[m, q]
+                                 + cad * (sjs[m, p] * sjr[m, q] + sjr[m, p] * sjs[m, q]))
+    cov, info, cov_bias = _sandwich(a_red, sb, sig2, 1.0, scale)
     mean_res = np.full(nk, np.nan)
     for m in range(nk):
         if sw[m] > 0.0 and not free_offset[m]:
@@ -521,12 +543,15 @@ def align_to_landmarks(
     cfg: IcpConfig | None = None,
     extent_margin_m: float = 0.5,
     free_offset: ArrayLike | None = None,
+    shape_covariance: ArrayLike | None = None,
 ) -> IcpResult:
     """Fit ``points`` (N, 2) to their landmarks: point i belongs to landmark
     ``landmark_index[i]``, whose kind (``KIND_ARC``/``KIND_LINE``) and geometry row are
     ``kinds[m]`` and ``geometry[m]`` (K, 7) in the target frame (m). Lines flagged in
     ``free_offset`` (K,) bool count by their direction only (their offset is a free
-    parameter; their ``landmark_residuals`` are nan)."""
+    parameter; their ``landmark_residuals`` are nan). ``shape_covariance`` (K, 3) is each
+    map landmark's own uncertainty (:meth:`lru_core.association.LandmarkMap.shape_covariances`;
+    None: exact), which adds to the fit's covariance."""
     cfg = cfg if cfg is not None else IcpConfig()
     pts = np.ascontiguousarray(points, dtype=np.float64)
     idx = np.ascontiguousarray(landmark_index, dtype=np.int64)
@@ -542,12 +567,19 @@ def align_to_landmarks(
     )
     if free.shape != (geom.shape[0],):
         raise IcpError("free_offset must have one flag per landmark")
+    shape_cov = (
+        np.zeros((geom.shape[0], 3)) if shape_covariance is None
+        else np.ascontiguousarray(shape_covariance, dtype=np.float64)
+    )
+    if shape_cov.shape != (geom.shape[0], 3):
+        raise IcpError("shape_covariance must be (K, 3), one row per landmark")
     t, phi = _parse_init(init)
     tx, ty, phi, cov, info, cov_bias, e2, n_in, it, converged, used, mean_res = _landmark_gn(
         pts, idx, kd, geom, float(t[0]), float(t[1]), phi, cfg.landmark_iterations,
         _LOSS[cfg.robust_loss], cfg.robust_scale_m, cfg.max_correspondence_m, extent_margin_m,
         cfg.observability_length_m, cfg.min_update_m, np.deg2rad(cfg.min_update_deg),
         cfg.noise_floor_m, cfg.landmark_bias_sigma_m, cfg.landmark_bias_correlation_m, free,
+        shape_cov,
     )
     return IcpResult(
         angle=float(phi),

@@ -515,6 +515,8 @@ class MapMatcher:
         self.cfg = cfg
         self.projection = projection
         self.map = landmark_map
+        mode = cfg.icp.map_landmark_uncertainty
+        self._map_uncertainty = mode == "both" or mode == projection
 
     def set_reference(self, pre: PreprocessedScan, dets: LandmarkSet, seed_t) -> None:
         """Nothing beyond the map, which the :class:`ScanMatcher` initialises."""
@@ -555,6 +557,7 @@ class MapMatcher:
         fit = align_to_landmarks(
             pre.points[sel], point_map[sel], kinds, geom, (seed_t, 0.0), self.cfg.icp,
             self.cfg.association.line_extent_margin_m, free,
+            self.map.shape_covariances() if self._map_uncertainty else None,
         )
         return fit, "ok", float(np.mean(pre.beam_index[sel]))
 

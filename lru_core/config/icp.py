@@ -75,6 +75,19 @@ class IcpConfig(StrictModel):
             "landmarks."
         ),
     )
+    map_landmark_uncertainty: Literal["none", "xz", "both"] = Field(
+        "xz",
+        description=(
+            "Which scanners' fits count each map landmark's own uncertainty in their "
+            "covariance (an arc's radius, a line's angle and offset, as the detections it "
+            "was made from had them): 'xz' the vertical scanner, 'both', or 'none' (the map "
+            "as exact). In x–z the heave comes from short lines (slab undersides, "
+            "landmarks.xz_line) whose angle a few points pin down badly; taken as exact, "
+            "their rows read that angle as pitch (pitch p95 > 0.1° on 10 of 80 random runs "
+            "instead of 4). 'both' cost sway on the random population (seed 1 median y p95 "
+            "1.42 -> 1.70 cm) (README, issue 11)."
+        ),
+    )
     xz_vertical_lines: Literal["ignore", "direction", "full"] = Field(
         "ignore",
         description=(

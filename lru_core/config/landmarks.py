@@ -233,20 +233,19 @@ class ArcRansacConfig(StrictModel):
 
 class XzLineConfig(StrictModel):
     """Line settings of the vertical scanner's x–z plane where they differ from ``line``
-    (None: as ``line``). Meant for heave from what real structures offer (issue 11): there
-    the horizontal surfaces are slab edges and undersides seen steeply from below or above,
-    where at 20° grazing the beams land ~3× as far apart as on a face seen square (a 0.8 m
-    underside at 11 m is 7–8 points), and the near-vertical lines of legs, boxes and walls,
-    which the fit ignores (``icp.xz_vertical_lines``), take the line slots first. Not set by
-    default: with min_inliers 6 and max_count 6 heave was lost on 18 instead of 31 of the
-    80 random-population runs, but pitch p95 exceeded 0.1° on 10 instead of 4 and 5 more
-    runs were over-confident (README, *Heave from slab undersides*)."""
+    (None: as ``line``), for heave from what real structures offer (issue 11). There the
+    horizontal surfaces are slab edges and undersides seen steeply from below or above: at
+    20° grazing the beams land ~3× as far apart as on a face seen square, so a 0.8 m
+    underside at 11 m is 7–8 points, and the longer near-vertical lines of legs, boxes and
+    walls, which the fit ignores (``icp.xz_vertical_lines``), take the line slots first.
+    The horizontal scanner keeps ``line``'s values: short lines there are railings, posts
+    and people, and relaxing them there cost sway on the random population."""
 
     min_inliers: int | None = Field(
-        None, ge=2, description="Minimum inliers of a line in x–z (None: line.min_inliers)."
+        6, ge=2, description="Minimum inliers of a line in x–z (None: line.min_inliers)."
     )
     max_count: int | None = Field(
-        None, ge=0, le=50, description="Lines searched per x–z scan (None: line.max_count)."
+        6, ge=0, le=50, description="Lines searched per x–z scan (None: line.max_count)."
     )
 
 

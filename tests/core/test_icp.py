@@ -223,3 +223,41 @@ def test_landmark_range_biases_correlate_over_their_distance_as_the_scanner_sees
     for axis in range(3):
         ratio = np.sqrt(empirical[axis, axis] / predicted[axis, axis])
         assert 0.8 < ratio < 1.25, (axis, ratio)
+
+
+def test_a_short_map_line_s_own_angle_uncertainty_is_in_the_fit_covariance():
+    # A slab underside seen steeply: 7 points on 0.75 m, 3 m up at 10–11 m. The map line
+    # was made from one such detection, so its angle is off by about that detection's σ;
+    # each later fit against it reads that error as a rotation (pitch in x–z).
+    x = np.linspace(10.25, 11.0, 7)
+    pts = np.column_stack([x, np.full(7, 3.15)])
+    labels = np.zeros(7, dtype=np.int64)
+    kinds = np.array([KIND_LINE])
+    geom = np.array([[0.0, 1.0, 3.15, 1.0, 0.0, 10.25, 11.0]])  # normal (0, 1), tangent (1, 0)
+    cfg = IcpConfig()
+    # The detection's covariance of (normal angle, offset from the origin), as the line fit
+    # gives it: the offset's error is mostly the angle's times the lever to the centroid.
+    var_a, centroid = np.deg2rad(0.5) ** 2, x.mean()
+    lever = -centroid  # dd/dα = (dn/dα)·c = −t·c
+    cov_map = np.array([[var_a, lever * var_a], [lever * var_a, 0.004**2 / 7 + lever**2 * var_a]])
+    shape = np.array([[cov_map[0, 0], cov_map[1, 1], cov_map[0, 1]]])
+    exact = align_to_landmarks(pts, labels, kinds, geom, None, cfg)
+    with_map = align_to_landmarks(pts, labels, kinds, geom, None, cfg, shape_covariance=shape)
+    assert np.all(np.diag(with_map.covariance) >= np.diag(exact.covariance) - 1e-15)
+    # Monte Carlo: map lines drawn with that uncertainty scatter the fit as its added
+    # covariance says.
+    rng = np.random.default_rng(4)
+    fits = []
+    for da, dd in rng.multivariate_normal(np.zeros(2), cov_map, size=300):
+        n = np.array([-np.sin(da), np.cos(da)])  # the normal angle π/2 + δα
+        g = np.array([[n[0], n[1], 3.15 + dd, n[1], -n[0], 10.25, 11.0]])
+        res = align_to_landmarks(pts, labels, kinds, g, None, cfg)
+        fits.append([*res.translation, res.angle])
+    fits = np.array(fits)
+    added = with_map.bias_covariance - exact.bias_covariance
+    # One short line pins its offset at the points (y + x̄·φ) far better than the angle.
+    for v in (np.array([0.0, 1.0, centroid]), np.array([0.0, 0.0, 1.0])):
+        ratio = np.std(fits @ v) / np.sqrt(float(v @ added @ v))
+        assert 0.8 < ratio < 1.25, (v, ratio)
+    with pytest.raises(IcpError):
+        align_to_landmarks(pts, labels, kinds, geom, None, cfg, shape_covariance=np.zeros(3))

@@ -292,7 +292,7 @@ def test_measurement_reports_its_systematic_part_within_its_covariance(scene_nam
     np.testing.assert_allclose(plain.measurement.R_systematic, 0.0, atol=1e-15)
 
 
-def test_vertical_scanner_takes_heave_from_a_short_slab_underside_with_the_x_z_line_settings():
+def test_vertical_scanner_takes_heave_from_a_short_slab_underside():
     # A jacket face seen edge-on: a tall wall in front (a near-vertical line, which the fit
     # ignores) and, above, the underside of a slab 0.75 m deep seen steeply from below. At
     # 17° the beams land ~10 cm apart on it: 6–7 points, too few for line.min_inliers (20).
@@ -301,9 +301,7 @@ def test_vertical_scanner_takes_heave_from_a_short_slab_underside_with_the_x_z_l
     poses = [((0.0, 0.0, z), (0.0, 0.0, 0.0)) for z in heaves]
     priors = [(np.array([0.0, 0.0, z + 0.01]), np.zeros(3)) for z in heaves]
     priors[0] = (np.zeros(3), np.zeros(3))
-    short = PipelineConfig.model_validate(
-        {"landmarks": {"xz_line": {"min_inliers": 6, "max_count": 6}}})
-    _, results = _run(scene, poses, priors, cfg=short, scanner="vertical")
+    _, results = _run(scene, poses, priors, scanner="vertical")
     assert results[0].projection == "xz"
     for (pos, rpy), res in zip(poses[1:], results[1:]):
         m = res.measurement
@@ -315,21 +313,24 @@ def test_vertical_scanner_takes_heave_from_a_short_slab_underside_with_the_x_z_l
         assert float(m.H[0] @ truth) == pytest.approx(float(m.z[0]),
                                                       abs=3 * np.sqrt(m.R[0, 0]) + 2e-3)
         assert np.sqrt(m.R[0, 0]) / abs(m.H[0, PoseAxis.Z]) < 0.02
-    # With the default settings (as the horizontal scanner's) the underside is no landmark
-    # and nothing in the scan measures heave.
-    _, results = _run(scene, poses, priors, scanner="vertical")
+    # With the horizontal scanner's line settings in x–z the underside is no landmark and
+    # nothing in the scan measures heave.
+    strict = PipelineConfig.model_validate(
+        {"landmarks": {"xz_line": {"min_inliers": None, "max_count": None}}})
+    _, results = _run(scene, poses, priors, cfg=strict, scanner="vertical")
     for res in results[1:]:
         assert res.measurement is None or not np.any(np.abs(res.measurement.H[:, PoseAxis.Z]) > 0.1)
 
 
 def test_only_the_x_z_plane_takes_the_x_z_line_settings():
-    default = PipelineConfig().landmarks
-    assert default.for_plane("xz") is default  # nothing set: as line
-    cfg = PipelineConfig.model_validate({"landmarks": {"xz_line": {"min_inliers": 6}}})
-    assert cfg.landmarks.for_plane("xy") is cfg.landmarks
-    xz = cfg.landmarks.for_plane("xz")
-    assert xz.line.min_inliers == 6 != cfg.landmarks.line.min_inliers
-    assert xz.line.max_count == cfg.landmarks.line.max_count
-    assert xz.line.inlier_distance_m == cfg.landmarks.line.inlier_distance_m
+    cfg = PipelineConfig().landmarks
+    assert cfg.for_plane("xy") is cfg
+    xz = cfg.for_plane("xz")
+    assert xz.line.min_inliers == cfg.xz_line.min_inliers != cfg.line.min_inliers
+    assert xz.line.max_count == cfg.xz_line.max_count
+    assert xz.line.inlier_distance_m == cfg.line.inlier_distance_m
+    unset = PipelineConfig.model_validate(
+        {"landmarks": {"xz_line": {"min_inliers": None, "max_count": None}}}).landmarks
+    assert unset.for_plane("xz") is unset
     with pytest.raises(ValueError, match="xz_line.min_inliers"):
         PipelineConfig.model_validate({"landmarks": {"xz_line": {"min_inliers": 1}}})
