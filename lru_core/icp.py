@@ -67,8 +67,9 @@ class IcpResult:
     """(K,) mean signed residual of each landmark's points at the solution, m (nan if it had
     none; landmark matching only). A landmark whose mean stays off is not where the map says."""
     bias_covariance: NDArray[np.float64] | None = None
-    """(3, 3) the part of ``covariance`` due to the per-landmark range biases (landmark
-    matching only): an error that repeats from scan to scan while the scene holds still."""
+    """(3, 3) the part of ``covariance`` due to errors shared by each landmark's points (the
+    range biases and, where given, the map landmarks' own uncertainty; landmark matching
+    only): an error that repeats from scan to scan while the scene holds still."""
 
     @property
     def rotation(self) -> NDArray[np.float64]:
@@ -491,7 +492,7 @@ def _landmark_gn(pts, lm_index, kinds, geom, tx, ty, phi, max_iter, loss, k, max
                 else:
                     sb[p, q] += (va * sjs[m, p] * sjs[m, q] + vd * sjr[m, p] * sjr[m, q]
                                  + cad * (sjs[m, p] * sjr[m, q] + sjr[m, p] * sjs[m, q]))
-    cov, info, cov_bias = _sandwich(a_red, sb, sig2, 1.0, scale)
+    cov, info, cov_bias = _sandwich(a_red, sb, sig2, scale)
     mean_res = np.full(nk, np.nan)
     for m in range(nk):
         if sw[m] > 0.0 and not free_offset[m]:
@@ -500,11 +501,12 @@ def _landmark_gn(pts, lm_index, kinds, geom, tx, ty, phi, max_iter, loss, k, max
 
 
 @numba.njit(cache=True)
-def _sandwich(a, sb, sig2, b2, scale):  # pragma: no cover - compiled
-    """Covariance of a robust LS estimate with white noise σ² and per-landmark biases:
-    ``A⁺ (σ² A + b² Σ_k s_k s_kᵀ) A⁺`` (computed where φ is in metres), its inverse on the
-    constrained subspace (exact zeros along unconstrained directions), and the bias part
-    ``b² A⁺ Σ_k s_k s_kᵀ A⁺`` alone."""
+def _sandwich(a, sb, sig2, scale):  # pragma: no cover - compiled
+    """Covariance of a robust LS estimate with white noise σ² and errors shared by each
+    landmark's points, whose summed outer products are ``sb`` (3, 3):
+    ``A⁺ (σ² A + sb) A⁺`` (computed where φ is in metres), its inverse on the constrained
+    subspace (exact zeros along unconstrained directions), and the shared part
+    ``A⁺ sb A⁺`` alone."""
     sv = np.array([1.0, 1.0, 1.0 / scale])
     sc = np.outer(sv, sv)
     a_s = a * sc
@@ -515,7 +517,7 @@ def _sandwich(a, sb, sig2, b2, scale):  # pragma: no cover - compiled
     for p in range(3):
         if keep[p]:
             ap += np.outer(vec[:, p], vec[:, p]) / lam[p]
-    c_bias = b2 * (ap @ (sb * sc) @ ap)
+    c_bias = ap @ (sb * sc) @ ap
     c_s = sig2 * ap + c_bias
     nkeep = int(keep.sum())
     vk = np.zeros((3, nkeep))
