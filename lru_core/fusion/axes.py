@@ -118,12 +118,18 @@ class AxisTracker:
         of a surface 8 m away, with the pitch from gravity. Its σ then says millimetres
         while its error is the pitch's times the range (the thesis sled cases: 0.5 cm of
         heave at σ 0.2 cm), and "not measured" must not come with a confident number. In
-        a coast (no laser at all) the filter's own growing σ is the honest one and stays.
+        a coast (no laser at all) the filter's own growing σ is the honest one for the axes
+        the laser measured until it stopped; an axis already unmeasured before keeps the
+        bound (its σ must not drop because the other sensors died too).
         Row and column are scaled together: correlations and positive definiteness stay."""
-        if not unmeasured or float(t) - self._last_any > self._after_s:
+        if not unmeasured:
             return covariance
+        coast_from = self._last_any - self._after_s
+        coasting = float(t) - self._last_any > self._after_s
         floors = [0.0] * 6
         for a in unmeasured:
+            if coasting and self._last[a] >= coast_from:
+                continue
             floors[a] = self._floors[a] * self._floors[a]
         return raise_variances(covariance, floors)
 

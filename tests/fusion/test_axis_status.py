@@ -62,8 +62,19 @@ def test_an_axis_held_only_in_combination_gets_the_measured_bound_as_its_sigma()
     assert np.allclose(sigma[[X, Y, YAW]], np.sqrt(np.diag(cov))[[X, Y, YAW]])
     corr = wide[Z, PITCH] / (sigma[Z] * sigma[PITCH])
     assert corr == pytest.approx(0.4) and np.all(np.linalg.eigvalsh(wide) > 0)
-    # A coast (no laser for longer than unmeasured_after_s): the filter's own σ stays.
-    assert tracker.widen(cov, tracker.unmeasured(9.0), 9.0) is cov
+    # A coast (no laser for longer than unmeasured_after_s): the axes the laser measured
+    # until it stopped keep the filter's own (growing) σ; heave, unmeasured before, keeps
+    # the bound instead of dropping to the filter's confident number.
+    coasting = tracker.widen(cov, tracker.unmeasured(9.0), 9.0)
+    assert np.allclose(np.diag(coasting)[[X, Y, YAW]], np.diag(cov)[[X, Y, YAW]])
+    assert np.sqrt(coasting[Z, Z]) == pytest.approx(cfg.measured_sigma_m)
+    # Every axis measured until the laser stopped: nothing is raised.
+    measured_all = AxisTracker(cfg)
+    measured_all.reset_reference(0.0)
+    for k in range(30):
+        m = _rows(*unit, sigma=0.002)
+        measured_all.observe(PoseMeasurement(0.1 * k, "s", m.z, m.H, m.R))
+    assert measured_all.widen(cov, measured_all.unmeasured(9.0), 9.0) is cov
 
 
 def _pose(status=PoseStatus.OK, unmeasured=frozenset()):

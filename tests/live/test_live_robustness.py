@@ -161,10 +161,17 @@ def test_pose_coasts_on_the_imu_degraded_with_growing_covariance(unplugged: Trac
     statuses = [p.status.name for _, p, _ in coast]
     assert set(statuses) == {"DEGRADED"}, (
         f"coasting {t1 - start:.2f} s after the last laser update: {statuses}")
-    sigma = np.array([np.trace(p.covariance[:3, :3]) for _, p, _ in coast])
-    before = [p for _, p, _ in unplugged.between(t0 - 0.3, t0)]
-    assert sigma[-1] > 2.0 * np.trace(before[-1].covariance[:3, :3])
+    before = [p for _, p, _ in unplugged.between(t0 - 0.3, t0)][-1]
+    # The translation axes the laser measured until the unplug: their σ grows on the IMU.
+    # One it did not measure then (heave, while the vertical scanner was re-acquiring after
+    # phase 1) keeps its "not measured" bound; it must not drop either.
+    measured = [a for a in range(3) if a not in before.unmeasured]
+    assert measured, before.unmeasured
+    sigma = np.array([np.trace(p.covariance[measured][:, measured]) for _, p, _ in coast])
+    assert sigma[-1] > 2.0 * np.trace(before.covariance[measured][:, measured])
     assert sigma[-1] > sigma[0]
+    for a in set(range(3)) - set(measured):
+        assert min(p.covariance[a, a] for _, p, _ in coast) >= before.covariance[a, a] * 0.999
 
 
 def test_pose_recovers_to_ok_without_a_jump(unplugged: Trace) -> None:
