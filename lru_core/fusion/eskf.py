@@ -926,8 +926,7 @@ class Eskf(FilterBookkeeping):
         bias and was worse (README). What the IMU cannot separate from the pose, the slow
         part of the bias, is at least this floor."""
         length = self.cfg.laser_bias.correlation_length_m
-        d = float(np.linalg.norm(bias.row_weight * _view_offset(m, self._x.map_view[slot])))
-        grown = 1.0 - math.exp(-d / length)
+        grown = 1.0 - math.exp(-self._view_distance(slot, m, bias) / length)
         self._bias_floors[slot] = (grown * np.diag(bias.pose_cov)).tolist()
         # Per axis, the scanners that see it combine as information (marginals: a floor,
         # not a second filter; six floats, not a 6×6 inverse, on every update).
@@ -936,6 +935,11 @@ class Eskf(FilterBookkeeping):
             information = sum(1.0 / f[a] for f in self._bias_floors.values() if f[a] > 0.0)
             floor.append(1.0 / information if information > 0.0 else 0.0)
         self._bias_floor = floor
+
+    def _view_distance(self, slot: int, m: PoseMeasurement, bias: _BiasTerms) -> float:
+        """How far ``m``'s view is from where the slot's map was built, m (angles times
+        ``rotation_length_m``)."""
+        return float(np.linalg.norm(bias.row_weight * _view_offset(m, self._x.map_view[slot])))
 
     def _decorrelated_bias(
         self, slot: int, m: PoseMeasurement, bias: _BiasTerms
@@ -957,7 +961,7 @@ class Eskf(FilterBookkeeping):
         if s < self.cfg.laser_bias.motion_step_m:
             return None
         length = self.cfg.laser_bias.correlation_length_m
-        d = float(np.linalg.norm(bias.row_weight * _view_offset(m, x.map_view[slot])))
+        d = self._view_distance(slot, m, bias)
         phi = math.exp(-s / length)
         P = self._P.copy()
         block = laser_bias_block(slot)
