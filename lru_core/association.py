@@ -322,6 +322,12 @@ def _joint_line(la: MapLandmark, lb: MapLandmark) -> NDArray[np.float64]:
     return np.array([n[0], n[1], d, t[0], t[1], min(s), max(s)])
 
 
+_CANDIDATE_COST = 1.5
+"""A detection and a map landmark whose normalised cost (:func:`_cost_matrix`: up to 1 within
+the gates, plus up to 0.5 for a line's poor overlap) is at most this are a candidate pair; a
+line detection within it of several map lines spans them."""
+
+
 class LandmarkMap:
     """The per-scanner landmark map in L and its association logic."""
 
@@ -444,7 +450,7 @@ class LandmarkMap:
                 np.deg2rad(cfg.line_angle_gate_deg), cfg.line_offset_gate_m,
                 cfg.line_extent_margin_m,
             )
-            ii, jj = np.nonzero(cost <= 1.5)
+            ii, jj = np.nonzero(cost <= _CANDIDATE_COST)
             order = np.argsort(cost[ii, jj], kind="stable")
             options = [(int(ii[k]), int(jj[k])) for k in order]
             used_det: set[int] = set()
@@ -472,12 +478,12 @@ class LandmarkMap:
     @staticmethod
     def _line_options(pairs, det_kinds, map_kinds, cost) -> tuple[tuple[int, tuple[int, ...]], ...]:
         """:attr:`Association.line_options`: per paired line detection, its pair and every
-        other map line within the candidate cost (the same 1.5 as the pairing)."""
+        other map line within the same candidate cost as the pairing."""
         out = []
         for i, j in pairs:
             if det_kinds[i] != KIND_LINE:
                 continue
-            others = [int(k) for k in np.flatnonzero(cost[i] <= 1.5)
+            others = [int(k) for k in np.flatnonzero(cost[i] <= _CANDIDATE_COST)
                       if k != j and map_kinds[k] == KIND_LINE]
             if others:
                 out.append((i, (j, *others)))
@@ -623,9 +629,7 @@ class LandmarkMap:
         for i, j in association.pairs:
             lm = self.landmarks[j]
             if j not in seen:
-                lm.hits += 1
-                lm.last_seen_t = t
-                seen.add(j)
+                self._mark_seen(j, t, seen)
             if converged and lm.kind is LandmarkKind.ARC and j not in radius_seen:
                 radius_seen.add(j)
                 self._observe_radius(lm, float(rows[i][RADIUS]))
@@ -649,12 +653,16 @@ class LandmarkMap:
         points fitted: that one was seen (added to ``seen``)."""
         for j in association.missed:
             if self._got_split_points(j, association, mean_residuals):
-                lm = self.landmarks[j]
-                lm.hits += 1
-                lm.last_seen_t = t
-                seen.add(j)
+                self._mark_seen(j, t, seen)
             else:
                 self.landmarks[j].misses += 1
+
+    def _mark_seen(self, j: int, t: float, seen: set[int]) -> None:
+        """Map landmark ``j`` was seen in the scan at ``t``: one more hit."""
+        lm = self.landmarks[j]
+        lm.hits += 1
+        lm.last_seen_t = t
+        seen.add(j)
 
     @staticmethod
     def _got_split_points(
