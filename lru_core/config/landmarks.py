@@ -224,6 +224,17 @@ class ArcRansacConfig(StrictModel):
             "of the 1st (a 0.2 m pillar at 6.5 m spans ~21 beams)."
         ),
     )
+    bridge_occlusions: bool = Field(
+        True,
+        description=(
+            "An arc's run goes on behind beams that return from something nearer than the "
+            "circle (landing tubes before a monopile, a post before a leg): those beams are "
+            "no misses and leave no gap. Off, each piece between two occluders is its own "
+            "run, too short a part of the circle to pass min_chord_fraction, and a monopile "
+            "behind its boat landing is no landmark at all."
+        ),
+    )
+
     @model_validator(mode="after")
     def _radius_order(self) -> "ArcRansacConfig":
         if not self.min_radius_m < self.max_radius_m:

@@ -60,6 +60,11 @@ _LINE_ROW = _LINE_COV + 4
 _ARC_CHORD = _RMS + 1
 _ARC_COV = _ARC_CHORD + 1
 _ARC_ROW = _ARC_COV + 9
+# Walk-and-refit rounds of an arc hypothesis: two, and more while its run still grows (a
+# monopile's pieces between the tubes of its boat landing join one refit at a time).
+_ARC_REFITS = 5
+# Walk-and-refit rounds that grow a line run into the pillar it may be a piece of.
+_ARC_PIECE_GROWTHS = 6
 
 
 class SearchParams(NamedTuple):
@@ -102,6 +107,9 @@ class SearchParams(NamedTuple):
     """Every fourth arc hypothesis samples its partners this far out (0 for lines)."""
     stop_confidence: float
     """Adaptive stopping (:func:`_hypotheses_needed`); 0: every attempt runs ``iterations``."""
+    bridge_occlusions: bool
+    """Arc walks go on behind nearer points (lines read it from the arc config, for the
+    arc-piece test)."""
 
 
 class View(NamedTuple):
@@ -144,6 +152,7 @@ def search_params(cfg: LandmarkConfig) -> tuple[SearchParams, SearchParams]:
             noise_sigma_m=float(cfg.noise_sigma_m),
             keep_failed=kind == KIND_ARC,
             stop_confidence=float(cfg.stop_confidence),
+            bridge_occlusions=bool(ac.bridge_occlusions),
             **{**unused, **bounds},
         )
 
@@ -176,15 +185,41 @@ def _residual(pts, i, kind, p0, p1, p2):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, inline="always")
-def _walk_one_way(pts, beam, usable, kind, p0, p1, p2, seed, step, th, max_miss, gap2):  # pragma: no cover
+def _hidden_by_nearer(pts, i, cx, cy, r, view, margin):  # pragma: no cover - compiled
+    """Point ``i`` lies on a ray that meets the circle, more than ``margin`` in front of it:
+    something nearer hides the circle along that beam (a landing tube before a monopile)."""
+    ux = pts[i, 0] - view.x
+    uy = pts[i, 1] - view.y
+    rng = np.sqrt(ux * ux + uy * uy)
+    if rng <= 0.0:
+        return False
+    ux /= rng
+    uy /= rng
+    wx = cx - view.x
+    wy = cy - view.y
+    perp = abs(wx * uy - wy * ux)
+    if perp >= r:
+        return False  # beyond the silhouette: the circle would not be seen there anyway
+    return rng < wx * ux + wy * uy - np.sqrt(r * r - perp * perp) - margin
+
+
+@numba.njit(cache=True, inline="always")
+def _walk_one_way(pts, beam, usable, kind, p0, p1, p2, seed, step, th, prm,
+                  view):  # pragma: no cover - compiled
     """Walk from ``seed`` in beam order (``step`` = +1 or −1) while points stay inliers,
-    within ``max_miss`` missing/outlier beams and ``gap2`` squared distance of the last one;
-    returns the last inlier's index and how many inliers were passed."""
+    within ``max_gap_points`` missing/outlier beams and ``max_gap_m`` of the last one;
+    returns the last inlier's index and how many inliers were passed. An arc walk with
+    ``bridge_occlusions`` goes on behind points hidden by something nearer (they are no
+    misses, and the inlier after them may lie any distance on)."""
+    max_miss = prm.max_gap_points
+    gap2 = prm.max_gap_m * prm.max_gap_m
+    bridge = kind == KIND_ARC and prm.bridge_occlusions
     n = pts.shape[0]
     end = seed
     last = seed
     count = 0
     miss = 0
+    bridged = False
     i = seed + step
     while 0 <= i < n:
         miss += (beam[i] - beam[i - step]) * step - 1
@@ -193,11 +228,16 @@ def _walk_one_way(pts, beam, usable, kind, p0, p1, p2, seed, step, th, max_miss,
         if usable[i] and _residual(pts, i, kind, p0, p1, p2) < th:
             dx = pts[i, 0] - pts[last, 0]
             dy = pts[i, 1] - pts[last, 1]
-            if dx * dx + dy * dy > gap2:
+            if dx * dx + dy * dy > gap2 and not bridged:
                 break
             count += 1
             last = i
             end = i
+            miss = 0
+            bridged = False
+        elif bridge and _hidden_by_nearer(pts, i, p0, p1, p2, view, 3.0 * th):
+            # The occluder's edge explains the mixed pixels just before it.
+            bridged = True
             miss = 0
         else:
             miss += 1
@@ -208,11 +248,11 @@ def _walk_one_way(pts, beam, usable, kind, p0, p1, p2, seed, step, th, max_miss,
 
 
 @numba.njit(cache=True)
-def _walk(pts, beam, usable, kind, p0, p1, p2, seed, th, max_miss, max_gap_m):  # pragma: no cover
-    """Extent (lo, hi) and inlier count of the contiguous run around ``seed``."""
-    gap2 = max_gap_m * max_gap_m
-    hi, n_up = _walk_one_way(pts, beam, usable, kind, p0, p1, p2, seed, 1, th, max_miss, gap2)
-    lo, n_down = _walk_one_way(pts, beam, usable, kind, p0, p1, p2, seed, -1, th, max_miss, gap2)
+def _walk(pts, beam, usable, kind, p0, p1, p2, seed, th, prm, view):  # pragma: no cover
+    """Extent (lo, hi) and inlier count of the run around ``seed`` of inliers within
+    ``th`` (:func:`_walk_one_way`)."""
+    hi, n_up = _walk_one_way(pts, beam, usable, kind, p0, p1, p2, seed, 1, th, prm, view)
+    lo, n_down = _walk_one_way(pts, beam, usable, kind, p0, p1, p2, seed, -1, th, prm, view)
     return lo, hi, 1 + n_up + n_down
 
 
@@ -287,17 +327,15 @@ def _line_hypothesis(pts, cand, m, u, prm):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def _refine_line(pts, beam, usable, nx, ny, d, seed, prm):  # pragma: no cover - compiled
+def _refine_line(pts, beam, usable, nx, ny, d, seed, prm, view):  # pragma: no cover - compiled
     """Refit a line hypothesis on its run, re-select, refit; validate. → (ok, row, idx)."""
     th = prm.inlier_distance_m
-    miss = prm.max_gap_points
-    gap = prm.max_gap_m
-    lo, hi, cnt = _walk(pts, beam, usable, KIND_LINE, nx, ny, d, seed, th, miss, gap)
+    lo, hi, cnt = _walk(pts, beam, usable, KIND_LINE, nx, ny, d, seed, th, prm, view)
     idx = _run_inliers(pts, usable, KIND_LINE, nx, ny, d, lo, hi, th)
     res = _line_tls(pts, idx, prm.noise_sigma_m)
     for _ in range(2):
         s = _best_seed(pts, idx, KIND_LINE, res[0], res[1], res[2])
-        lo, hi, cnt = _walk(pts, beam, usable, KIND_LINE, res[0], res[1], res[2], s, th, miss, gap)
+        lo, hi, cnt = _walk(pts, beam, usable, KIND_LINE, res[0], res[1], res[2], s, th, prm, view)
         idx = _run_inliers(pts, usable, KIND_LINE, res[0], res[1], res[2], lo, hi, th)
         if idx.shape[0] < 2:
             return False, _line_row(res), idx
@@ -309,31 +347,35 @@ def _refine_line(pts, beam, usable, nx, ny, d, seed, prm):  # pragma: no cover -
         and res[6] <= prm.max_rms_m
     )
     if ok and prm.min_curvature_significance > 0.0:
-        ok = not _arc_piece(pts, beam, usable, idx, prm)
+        ok = not _arc_piece(pts, beam, usable, idx, prm, view)
     return ok, _line_row(res), idx
 
 
 @numba.njit(cache=True)
-def _arc_piece(pts, beam, usable, idx, prm):  # pragma: no cover - compiled
+def _arc_piece(pts, beam, usable, idx, prm, view):  # pragma: no cover - compiled
     """A line run that is a piece of a large pillar (a monopile's side is straight within
-    2 cm over ~1 m), not a wall: the circle fitted to it, followed along its contiguous run
-    beyond the line's band, explains those points clearly better than one line and has a
-    radius of at most twice the largest pillar's."""
-    th = prm.inlier_distance_m
+    2 cm over ~1 m), not a wall: the circle fitted to it, grown along the pillar's side,
+    explains those points clearly better than one line and has a radius of at most twice
+    the largest pillar's. Growing (walk within twice the inlier distance, refit, a few
+    times) matters: a 0.7 m piece of a 4 m monopile fits a 10–17 m circle, which keeps
+    the pillar's points only a little beyond the piece's ends, and each refit over more of
+    the side bends it closer to the pillar. A wall's points never bend it."""
     sigma_floor = prm.noise_sigma_m
+    grow = 2.0 * prm.inlier_distance_m
     cx, cy, r, c_rms, cov, ok = _circle_fit(pts, idx, 3, 0.02, sigma_floor)
+    run = idx
+    for _ in range(_ARC_PIECE_GROWTHS):
+        if not ok:
+            return False
+        s = _best_seed(pts, run, KIND_ARC, cx, cy, r)
+        lo, hi, cnt = _walk(pts, beam, usable, KIND_ARC, cx, cy, r, s, grow, prm, view)
+        grown = _run_inliers(pts, usable, KIND_ARC, cx, cy, r, lo, hi, grow)
+        if grown.shape[0] <= run.shape[0]:
+            break
+        run = grown
+        cx, cy, r, c_rms, cov, ok = _circle_fit(pts, run, 3, 0.02, sigma_floor)
     if not ok or r > 2.0 * prm.max_radius_m:  # a 1 m piece fixes its radius only roughly
         return False
-    s = _best_seed(pts, idx, KIND_ARC, cx, cy, r)
-    lo, hi, cnt = _walk(pts, beam, usable, KIND_ARC, cx, cy, r, s, th, prm.max_gap_points,
-                        prm.max_gap_m)
-    run = _run_inliers(pts, usable, KIND_ARC, cx, cy, r, lo, hi, th)
-    if run.shape[0] > idx.shape[0]:
-        cx, cy, r, c_rms, cov, ok = _circle_fit(pts, run, 3, 0.02, sigma_floor)
-        if not ok or r > 2.0 * prm.max_radius_m:
-            return False
-    else:
-        run = idx
     n = run.shape[0]
     ee_line, ee_corner = _line_and_corner_ee(pts, run, n)
     ee_circle = c_rms * c_rms * n
@@ -485,16 +527,14 @@ def _arc_hypothesis(pts, cand, m, u, prm, view, h):  # pragma: no cover - compil
 def _refine_arc(pts, beam, usable, cx, cy, r, seed, prm, view):  # pragma: no cover - compiled
     """Refit a circle hypothesis on its run, re-select, refit; validate. → (ok, row, idx)."""
     th = prm.inlier_distance_m
-    miss = prm.max_gap_points
-    gap = prm.max_gap_m
     min_points = max(prm.min_inliers, 3)
     vx = view.x
     vy = view.y
-    lo, hi, cnt = _walk(pts, beam, usable, KIND_ARC, cx, cy, r, seed, th, miss, gap)
+    lo, hi, cnt = _walk(pts, beam, usable, KIND_ARC, cx, cy, r, seed, th, prm, view)
     idx = _run_inliers(pts, usable, KIND_ARC, cx, cy, r, lo, hi, th)
     rms = 0.0
     cov = np.zeros((3, 3))
-    for _ in range(2):
+    for k in range(_ARC_REFITS):
         if idx.shape[0] < min_points:
             return False, _arc_row(cx, cy, r, rms, 0.0, cov), idx
         cx, cy, r, rms, cov, ok = _circle_fit(pts, idx, 5, th, prm.noise_sigma_m)
@@ -503,8 +543,12 @@ def _refine_arc(pts, beam, usable, cx, cy, r, seed, prm, view):  # pragma: no co
         if not ok or r > 2.0 * prm.max_radius_m:
             return False, _arc_row(cx, cy, r, rms, 0.0, cov), idx
         s = _best_seed(pts, idx, KIND_ARC, cx, cy, r)
-        lo, hi, cnt = _walk(pts, beam, usable, KIND_ARC, cx, cy, r, s, th, miss, gap)
-        idx = _run_inliers(pts, usable, KIND_ARC, cx, cy, r, lo, hi, th)
+        lo, hi, cnt = _walk(pts, beam, usable, KIND_ARC, cx, cy, r, s, th, prm, view)
+        grown = _run_inliers(pts, usable, KIND_ARC, cx, cy, r, lo, hi, th)
+        settled = k >= 1 and grown.shape[0] <= idx.shape[0]
+        idx = grown
+        if settled:
+            break
     if idx.shape[0] < min_points:
         return False, _arc_row(cx, cy, r, rms, 0.0, cov), idx
     cx, cy, r, rms, cov, ok = _circle_fit(pts, idx, 5, th, prm.noise_sigma_m)
@@ -674,7 +718,7 @@ def _claim_predicted(pts, beam, avail, prm, view, labels, label_base, predicted,
         p0, p1, p2 = (g[NX], g[NY], g[OFFSET]) if is_line else (g[CX], g[CY], g[RADIUS])
         seed = _best_seed(pts, idx, prm.kind, p0, p1, p2)
         if is_line:
-            ok, row, idx = _refine_line(pts, beam, avail, p0, p1, p2, seed, prm)
+            ok, row, idx = _refine_line(pts, beam, avail, p0, p1, p2, seed, prm, view)
         else:
             ok, row, idx = _refine_arc(pts, beam, avail, p0, p1, p2, seed, prm, view)
         if ok:
@@ -728,14 +772,13 @@ def _search(pts, beam, avail, rand, prm, view, labels, label_base, predicted,
                 ok, i, p0, p1, p2 = _arc_hypothesis(pts, cand, m, rand[s, h], prm, view, h)
             if not ok:
                 continue
-            lo, hi, cnt = _walk(pts, beam, usable, prm.kind, p0, p1, p2, i, th,
-                                prm.max_gap_points, prm.max_gap_m)
+            lo, hi, cnt = _walk(pts, beam, usable, prm.kind, p0, p1, p2, i, th, prm, view)
             # Thesis algorithm 2/3: a hypothesis with enough inliers is refit and checked; the
             # valid one with most inliers wins. Runs that already failed at this size are skipped.
             if cnt < prm.min_inliers or cnt <= best or cnt <= failed[i]:
                 continue
             if is_line:
-                ok, row, idx = _refine_line(pts, beam, usable, p0, p1, p2, i, prm)
+                ok, row, idx = _refine_line(pts, beam, usable, p0, p1, p2, i, prm, view)
             else:
                 ok, row, idx = _refine_arc(pts, beam, usable, p0, p1, p2, i, prm, view)
             if not ok:
@@ -951,11 +994,11 @@ def detect_landmarks(
         lines_predicted = geometry[kinds == KIND_LINE]
         arcs_predicted = geometry[kinds == KIND_ARC]
     margin = float(extent_margin_m)
-    line_rows = _rows(pts, beam, line_params, rng, avail, labels, 0,
+    view = _view(viewpoint, beam_step_rad)
+    line_rows = _rows(pts, beam, line_params, rng, avail, labels, 0, view,
                       predicted=lines_predicted, margin=margin)
     line_rows = _merged_lines(pts, beam, line_rows, labels, avail, cfg)
     nl = line_rows.shape[0]
-    view = _view(viewpoint, beam_step_rad)
     if lines_predicted.shape[0]:
         _withhold_explained(pts, avail, np.ascontiguousarray(lines_predicted),
                             line_params.inlier_distance_m, margin)

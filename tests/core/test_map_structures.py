@@ -216,3 +216,52 @@ def test_a_map_pillar_tracks_its_detected_radius_and_drops_if_it_is_unstable():
     # The matched circle stays the one fitted with its centre: the surface it was made from.
     assert pillar.geometry[2] == 0.50 and pillar.geometry[0] == 10.0
     assert m.landmarks[1].radius_sd < 0.02
+
+
+def _monopile_behind_its_boat_landing(radius=2.41, face_x=9.0, y=1.65, tube_r=0.22):
+    """A monopile with the two vertical tubes of its boat landing 0.7 m in front: the tubes'
+    shadows cut the monopile's side into three pieces."""
+    cx = face_x + radius
+    tubes = [Pillar(face_x - 0.7, y + dy, tube_r) for dy in (-0.95, 0.95)]
+    return Scene([Pillar(cx, y, radius), *tubes]), np.array([cx, y])
+
+
+def _detect_noisy(scene, seed, cfg=LandmarkConfig(), noise=0.0115):
+    scan = render_scan(scene, H, static_pose(), rng=np.random.default_rng(seed),
+                       mixed_pixel_prob=0.5, noise_sigma=noise)
+    pre = preprocess_scan(scan, H, PreprocessConfig(), "xy")
+    return pre, detect_landmarks(pre.points, pre.beam_index, cfg, np.random.default_rng(seed),
+                                 None, STEP)
+
+
+def test_a_monopile_behind_its_boat_landing_is_one_arc_over_all_its_pieces():
+    scene, centre = _monopile_behind_its_boat_landing()
+    for seed in range(4):
+        pre, found = _detect_noisy(scene, seed)
+        big = [a for a in found.arcs if np.hypot(*(a.centre - centre)) < 0.1]
+        assert len(big) == 1, (seed, [(a.centre, a.radius) for a in found.arcs])
+        assert abs(big[0].radius - 2.41) < 0.03
+        # Its inliers lie beyond both tubes' shadows: the run went on behind them.
+        ys = pre.points[big[0].inliers, 1]
+        assert ys.min() < 1.65 - 0.95 - 0.3 and ys.max() > 1.65 + 0.95 + 0.3
+        # Both tubes are pillars of their own.
+        assert len([a for a in found.arcs if a.radius < 0.5]) == 2
+
+
+def test_without_bridging_the_pieces_between_the_tubes_are_no_pillar():
+    scene, centre = _monopile_behind_its_boat_landing()
+    cfg = LandmarkConfig()
+    cfg = cfg.model_copy(update={"arc": cfg.arc.model_copy(update={"bridge_occlusions": False})})
+    _, found = _detect_noisy(scene, 0, cfg)
+    assert not [a for a in found.arcs if np.hypot(*(a.centre - centre)) < 0.3]
+
+
+@pytest.mark.parametrize("radius, face_x", [(2.41, 9.0), (3.99, 8.8)])
+def test_no_piece_of_a_monopile_side_is_taken_for_a_line(radius, face_x):
+    # A 0.6–0.8 m piece of the side fits a 4–17 m circle at 11.5 mm of noise; only grown
+    # along the side does the circle show the curvature that makes it no wall.
+    scene, _ = _monopile_behind_its_boat_landing(radius, face_x, tube_r=0.12)
+    for seed in range(6):
+        _, found = _detect_noisy(scene, seed)
+        assert not [ln for ln in found.lines if abs(ln.offset - face_x) < 1.0], seed
+
