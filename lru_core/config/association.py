@@ -23,10 +23,16 @@ class AssociationConfig(StrictModel):
         ),
     )
     arc_radius_gate_fraction: float = Field(
-        0.1,
+        0.05,
         ge=0.0,
         le=1.0,
-        description="Max radius difference as a fraction of the map radius (see above).",
+        description=(
+            "Max radius difference as a fraction of the map radius (see above). At 0.1 a "
+            "transition piece 0.24 m wider than its 3.65 m monopile, cut by the scan plane "
+            "as the vessel rolls, matched the monopile's map circle and moved the pose by "
+            "its radius difference; seen whole (arc.bridge_occlusions) a monopile's fitted "
+            "radius varies by ~1 % between scans."
+        ),
     )
     arc_radius_window_scans: int = Field(
         100,

@@ -265,3 +265,24 @@ def test_no_piece_of_a_monopile_side_is_taken_for_a_line(radius, face_x):
         _, found = _detect_noisy(scene, seed)
         assert not [ln for ln in found.lines if abs(ln.offset - face_x) < 1.0], seed
 
+
+def test_a_wider_concentric_circle_is_not_the_map_pillar():
+    # The scan plane cuts a transition piece (r 3.89) instead of its monopile (r 3.65) as the
+    # vessel rolls: same centre, 0.24 m more radius, which would move the pose by as much.
+    from lru_core.landmarks.types import ArcLandmark
+
+    def arc_set(radius):
+        rows = np.array([[11.7, 0.6, radius, 0, 0, 0, 0], [7.0, -0.6, 0.12, 0, 0, 0, 0],
+                         [7.0, 1.8, 0.12, 0, 0, 0, 0]])
+        arcs = tuple(ArcLandmark(centre=r[:2], radius=float(r[2]), covariance=np.eye(3) * 1e-6,
+                                 rms=0.008, chord=1.0, inliers=np.arange(10) + 10 * k)
+                     for k, r in enumerate(rows))
+        return LandmarkSet(lines=(), arcs=arcs, labels=np.full(30, -1),
+                           kinds=np.full(3, KIND_ARC, dtype=np.int64), geometry=rows)
+
+    m = LandmarkMap(AssociationConfig())
+    m.initialise(arc_set(3.65), np.zeros(2))
+    same, _ = m.associate(arc_set(3.66), np.zeros(2))
+    assert sorted(same.pairs) == [(0, 0), (1, 1), (2, 2)]
+    wider, _ = m.associate(arc_set(3.89), np.zeros(2))
+    assert sorted(wider.pairs) == [(1, 1), (2, 2)]
