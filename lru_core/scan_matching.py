@@ -355,6 +355,12 @@ class ScanMatcher:
             measurement, dropped = self._measurement(fit, scan.t, rpy)
             if measurement is None:
                 status = "no_match"
+            elif map_t is not None:
+                # The scan the map is made of is measured at the map's own instant: stamped
+                # before it, the filter would apply it before the map's anchor exists, as an
+                # absolute fix at the prior (a vertical map built 0.25 s after the start fixed
+                # heave there, ~0.5 cm off, with a σ of a few mm).
+                measurement = _restamp(measurement, position, rpy, prior, map_t - scan.t)
             elif mean_beam is not None:
                 measurement = _restamp(measurement, position, rpy, prior, beam_dt * mean_beam)
         timer.lap("matching")

@@ -94,6 +94,10 @@ def test_measurement_and_map_are_stamped_at_the_landmarks_mean_beam_time():
             assert res.map_t is not None and scan.t < res.map_t < scan.t + 0.022
             np.testing.assert_allclose(res.map_prior_pose[:2],
                                        np.array(pose[0][:2]) + v[:2] * (res.map_t - scan.t))
+            # Its own measurement describes that instant too, so the filter applies it after
+            # the map's anchor (at the same time), never before it as an absolute fix.
+            assert res.measurement.t == res.map_t
+            np.testing.assert_allclose(res.measurement.z[:2], res.map_prior_pose[:2], atol=2e-3)
             continue
         m = res.measurement
         dt = m.t - scan.t
