@@ -867,8 +867,10 @@ class Eskf(FilterBookkeeping):
         P = self._P
         R = np.ascontiguousarray(m.R, dtype=np.float64)
         slot = self._anchor_slots.get(m.source)
+        # In a history replay, a map anchored after the measurement's time has no slot yet.
+        anchored = slot is not None and slot < x.anchors.shape[0]
         step = None
-        if slot is not None and slot < x.anchors.shape[0]:
+        if anchored:
             # The scanner's map is off by its anchor and its scans by their bias:
             # z = H (pose − a − b), ∂z/∂δa = ∂z/∂δb = −H.
             pose = pose - x.anchors[slot] - x.laser_bias[slot]
@@ -903,7 +905,7 @@ class Eskf(FilterBookkeeping):
             if not passed:
                 return _UpdateOutcome(y=y, S=S, K=K, nis=nis, threshold=threshold, accepted=False)
         self._P = P_new
-        if bias is not None and slot is not None and self.cfg.laser_bias.output_floor:
+        if bias is not None and anchored and self.cfg.laser_bias.output_floor:
             self._note_bias_floor(slot, m, bias)
         if step is not None:
             # b ← φ b, and the view the next step is measured from moves on.

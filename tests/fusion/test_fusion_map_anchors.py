@@ -170,3 +170,42 @@ def test_thesis_baseline_anchor_map_is_a_no_op() -> None:
     flt.anchor_map("vertical", imu[0].t)
     after = flt.pose()
     np.testing.assert_array_equal(before.position, after.position)
+
+
+
+def test_a_measurement_replayed_before_its_maps_anchor_is_taken_without_it() -> None:
+    # The vertical scanner's map is anchored at 2.00 s (its slot is booked then); a
+    # measurement of it stamped 1.98 s arrives late, so the history is replayed from before
+    # the anchor existed. With the laser bias and its output floor on, that update has no
+    # anchor, bias or map view to use and must leave them alone (it raised an IndexError).
+    rng = np.random.default_rng(SEED)
+    traj = sine_trajectory(amplitude_m=(0.2, 0.2, 0.3), frequency_hz=(0.15, 0.2, 0.25))
+    imu = synth_imu(traj, np.arange(0.0, 2.2, 0.01), rng, ImuErrorModel())
+    flt = Eskf(FusionConfig())
+    flt.initialise(imu[0].t, imu[0])
+    h_H, h_R = _rows([PoseAxis.X, PoseAxis.Y, PoseAxis.YAW], [SIGMA_M, SIGMA_M, SIGMA_RAD])
+    v_H, v_R = _rows([PoseAxis.X, PoseAxis.Z, PoseAxis.PITCH], [SIGMA_M, SIGMA_M, SIGMA_RAD])
+    systematic = np.diag([0.003, 0.003, 0.0005]) ** 2
+
+    def measured(t, source, H, R, axes):
+        z = truth_pose(traj, np.array([t]), T_REF)[0, axes]
+        return PoseMeasurement(t=t, source=source, z=z, H=H, R=R + systematic,
+                               R_systematic=systematic, angular_rows=(2,))
+
+    reports = []
+    for k, sample in enumerate(imu[1:], start=1):
+        flt.predict_to(sample)
+        t = round(sample.t, 2)
+        if t == T_REF:
+            flt.set_reference(T_REF)
+            flt.anchor_map("horizontal", T_REF)
+        if t >= T_REF and k % 4 == 0:
+            flt.update(measured(t, "horizontal", h_H, h_R, [0, 1, 5]))
+        if t == 2.0:
+            flt.anchor_map("vertical", 2.0)
+        if t == 2.02:
+            reports.append(flt.update(measured(1.98, "vertical", v_H, v_R, [0, 2, 4])))
+        if t > 2.02 and k % 4 == 2:
+            reports.append(flt.update(measured(t, "vertical", v_H, v_R, [0, 2, 4])))
+    assert reports and all(r.reason in ("ok", "chi2") for r in reports)
+    assert flt.P.shape == (STATE_SIZE + 2 * SLOT_SIZE, STATE_SIZE + 2 * SLOT_SIZE)
