@@ -33,6 +33,7 @@ import numpy as np
 
 from .config import PipelineConfig
 from .config.preprocess import ScanBox
+from .frames import wrap_angle
 from .fusion import LaserOnlyKf, MotionFilter, UpdateReport, make_filter, warm_up_kernels
 from .fusion.consistency import FusionEvent
 from .scan_matching import LandmarkView, ScanMatcher, ScanMatchResult, ScanPrior
@@ -68,6 +69,10 @@ class PipelineOutput:
     def landmarks(self) -> tuple[LandmarkView, ...]:
         """The target's landmarks from each scanner's latest scan; ``points_body`` is in B."""
         return tuple(lm for r in self.latest_scans.values() for lm in r.landmarks)
+
+
+_PLANE_AXES = {"xy": (0, 1, 5), "xz": (0, 2, 4)}
+"""The pose axes (x, y, z, roll, pitch, yaw) a scan in each plane measures."""
 
 
 def uses_laser_only(config: PipelineConfig, rig: Rig, has_imu_data: bool = True) -> bool:
@@ -192,7 +197,9 @@ class LruPipeline:
         if first_scan:
             self.filter.set_reference(scan.t)
             self.reference_t = scan.t
-        result = matcher.process(scan, self._prior(scan.t, reference_from_prior=not first_scan))
+        result = matcher.process(
+            scan, self._prior(scan.t, reference_from_prior=not first_scan, matcher=matcher)
+        )
         if result.is_reference:
             # The new map inherits the prior's error at this scan: the filter tracks it, at
             # the instant its landmarks were seen and with the pose the map was built at.
@@ -233,7 +240,9 @@ class LruPipeline:
             flt.set_reference(scan.t)
             self.reference_t = scan.t
         flt.predict_to_time(scan.t)
-        result = matcher.process(scan, self._prior(scan.t, reference_from_prior=not first_scan))
+        result = matcher.process(
+            scan, self._prior(scan.t, reference_from_prior=not first_scan, matcher=matcher)
+        )
         updates = (flt.update(result.measurement),) if result.measurement is not None else ()
         self._last_pose = flt.pose()
         self._latest_scans = MappingProxyType({**self._latest_scans, scan.scanner: result})
@@ -246,12 +255,21 @@ class LruPipeline:
             latest_scans=self._latest_scans,
         )
 
-    def _prior(self, t: float, reference_from_prior: bool) -> ScanPrior:
+    def _prior(self, t: float, reference_from_prior: bool, matcher: ScanMatcher) -> ScanPrior:
+        """The filter's pose at ``t`` as ``matcher``'s map sees it. A map built at a prior
+        that was off sits off by its anchor, which the filter learns, and after a large
+        correction the output blends toward the state for a while: predicting the map's
+        landmarks from the output pose would lose them once either exceeds the association
+        gates (a re-localisation after metres of coasting). Only the axes the scanner's plane
+        measures move: levelling needs the body's own roll and pitch."""
         pose = self.filter.pose(t)
+        offset = self.filter.scan_offset(matcher.scanner, t)
+        offset[[a for a in range(6) if a not in _PLANE_AXES[matcher.projection]]] = 0.0
+        position, rpy = pose.position - offset[:3], wrap_angle(pose.rpy - offset[3:])
         return ScanPrior(
             t=t,
-            position=pose.position,
-            rpy=pose.rpy,
+            position=position,
+            rpy=rpy,
             velocity=pose.velocity,
             angular_rate=pose.angular_rate,
             converged=self.filter.stats.total_accepted > 0,

@@ -618,6 +618,22 @@ class Eskf(FilterBookkeeping):
             action()
             self._push_event(self._f_last, self._w_last, action=action)
 
+    def scan_offset(self, source: str, t: float) -> NDArray[np.float64]:
+        """(6,) the measurement model's ``pose − a − b`` (``source``'s anchor and laser bias,
+        zero before its map is anchored) taken from the state, where the output adds the
+        part of the last correction it still blends in: the output's blend plus ``a + b``."""
+        offset = np.zeros(6)
+        decay = self._offset_decay(float(t)) if self._initialised else 0.0
+        if decay > 0.0:
+            offset[:3] = decay * self._offset_p
+            # Small-angle: the blend is a rotation of at most the last correction's size.
+            offset[3:] = decay * self._offset_theta
+        slot = self._anchor_slots.get(source)
+        x = self._x
+        if slot is not None and slot < x.anchors.shape[0]:
+            offset += x.anchors[slot] + x.laser_bias[slot]
+        return offset
+
     def _clone_anchor(self, slot: int, prior_pose: NDArray[np.float64]) -> None:
         """Anchor = true pose − ``prior_pose`` at the current state: nominal part
         ``pose(x) − prior_pose``, error part ``J δx`` with its full cross-covariance."""

@@ -125,6 +125,13 @@ class MotionFilter(Protocol):
         (default ``pose(t)``); call before that scanner's first update."""
         ...
 
+    def scan_offset(self, source: str, t: float) -> NDArray[np.float64]:
+        """(6,) ``pose(t)`` minus the pose a scan of ``source``'s map is expected to measure
+        at ``t`` (x, y, z, roll, pitch, yaw; m, rad): the map's anchor and the scans' bias
+        as the filter now estimates them, and the part of a correction the output still
+        blends in. Zeros for a filter with neither."""
+        ...
+
     @property
     def t(self) -> float:
         """Time of the filter state (the last IMU sample integrated), s."""

@@ -114,6 +114,9 @@ class LaserOnlyKf(FilterBookkeeping):
     ) -> None:
         """Maps are not anchored here: the one scanner's map is the reference itself."""
 
+    def scan_offset(self, source: str, t: float) -> NDArray[np.float64]:
+        return np.zeros(6)
+
     # ------------------------------------------------------------------ prediction
     def predict_to(self, imu: ImuSample) -> None:
         """Only the sample's time is used (no IMU is modelled)."""

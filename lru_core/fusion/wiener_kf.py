@@ -198,6 +198,9 @@ class ThesisWienerKf(FilterBookkeeping):
     ) -> None:
         """No-op: the thesis filter has no map anchors (kept as the thesis had it)."""
 
+    def scan_offset(self, source: str, t: float) -> NDArray[np.float64]:
+        return np.zeros(6)
+
     def predict_to(self, imu: ImuSample) -> None:
         if not self._initialised:
             self.initialise(imu.t, imu)

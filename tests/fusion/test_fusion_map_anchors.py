@@ -209,3 +209,22 @@ def test_a_measurement_replayed_before_its_maps_anchor_is_taken_without_it() -> 
             reports.append(flt.update(measured(t, "vertical", v_H, v_R, [0, 2, 4])))
     assert reports and all(r.reason in ("ok", "chi2") for r in reports)
     assert flt.P.shape == (STATE_SIZE + 2 * SLOT_SIZE, STATE_SIZE + 2 * SLOT_SIZE)
+
+
+def test_scan_offset_is_the_anchor_a_map_built_off_the_pose_sits_at() -> None:
+    # A map built at a prior 0.5 m, 0.3 m and 0.2° off the filter's pose sits off by its
+    # anchor: what a scan of it measures is pose − anchor, which the scanner's prior must
+    # predict (a scanner without a map: zeros).
+    rng = np.random.default_rng(SEED)
+    traj = sine_trajectory(amplitude_m=(0.2, 0.2, 0.3), frequency_hz=(0.15, 0.2, 0.25))
+    imu = synth_imu(traj, np.arange(0.0, 0.5, 0.01), rng, ImuErrorModel())
+    flt = Eskf(FusionConfig())
+    flt.initialise(imu[0].t, imu[0])
+    for sample in imu[1:]:
+        flt.predict_to(sample)
+    pose = flt.pose()
+    off = np.array([0.5, 0.0, 0.3, 0.0, np.deg2rad(0.2), 0.0])
+    flt.anchor_map("vertical", pose.t, np.concatenate([pose.position, pose.rpy]) - off)
+    np.testing.assert_allclose(flt.scan_offset("vertical", pose.t), off, atol=1e-9)
+    np.testing.assert_array_equal(flt.scan_offset("horizontal", pose.t), np.zeros(6))
+    assert np.all(ThesisWienerKf(FusionConfig()).scan_offset("vertical", 0.0) == 0.0)
