@@ -160,6 +160,7 @@ def search_params(cfg: LandmarkConfig) -> tuple[SearchParams, SearchParams]:
         KIND_LINE, lc, min_length_m=float(lc.min_length_m), max_length_m=float(lc.max_length_m),
         max_radius_m=float(ac.max_radius_m),
         min_curvature_significance=float(ac.min_curvature_significance),
+        corner_variance_ratio=float(ac.corner_variance_ratio),
     )
     arc = params(
         KIND_ARC, ac,
@@ -376,11 +377,19 @@ def _arc_piece(pts, beam, usable, idx, prm, view):  # pragma: no cover - compile
         cx, cy, r, c_rms, cov, ok = _circle_fit(pts, run, 3, 0.02, sigma_floor)
     if not ok or r > 2.0 * prm.max_radius_m:  # a 1 m piece fixes its radius only roughly
         return False
+    if not _shows_convex_side(pts, run, cx, cy, r, view):
+        return False  # e.g. a wall bowed by the scanner's range error, grown into a corner
     n = run.shape[0]
     ee_line, ee_corner = _line_and_corner_ee(pts, run, n)
     ee_circle = c_rms * c_rms * n
     sigma2 = max(ee_circle / max(n - 3, 1), sigma_floor * sigma_floor)
-    return (ee_line - ee_circle) / sigma2 >= prm.min_curvature_significance
+    if (ee_line - ee_circle) / sigma2 < prm.min_curvature_significance:
+        return False
+    # Grown around a room's or a box's corner, a circle beats one line too; two lines
+    # meeting there beat the circle, and the line stays a line.
+    return not (
+        n >= 8 and ee_corner / max(n - 4, 1) < prm.corner_variance_ratio * ee_circle / (n - 3)
+    )
 
 
 @numba.njit(cache=True)
@@ -555,10 +564,6 @@ def _refine_arc(pts, beam, usable, cx, cy, r, seed, prm, view):  # pragma: no co
     f = idx[0]
     g = idx[idx.shape[0] - 1]
     chord = np.sqrt((pts[g, 0] - pts[f, 0]) ** 2 + (pts[g, 1] - pts[f, 1]) ** 2)
-    mean_range = 0.0
-    for k in range(idx.shape[0]):
-        mean_range += np.sqrt((pts[idx[k], 0] - vx) ** 2 + (pts[idx[k], 1] - vy) ** 2)
-    mean_range /= idx.shape[0]
     centre_range = np.sqrt((cx - vx) ** 2 + (cy - vy) ** 2)
     # The part of a circle a scanner at centre_range can see spans this chord (≈ 2r far off).
     visible = 2.0 * r * np.sqrt(max(1.0 - (r / max(centre_range, r)) ** 2, 0.0))
@@ -567,7 +572,7 @@ def _refine_arc(pts, beam, usable, cx, cy, r, seed, prm, view):  # pragma: no co
         and prm.min_radius_m <= r <= prm.max_radius_m
         and rms <= prm.max_rms_m
         and chord >= prm.min_chord_fraction * visible
-        and centre_range > mean_range
+        and _shows_convex_side(pts, idx, cx, cy, r, view)
     )
     if ok:
         ok = _looks_round(pts, idx, rms, prm)
@@ -578,6 +583,19 @@ def _refine_arc(pts, beam, usable, cx, cy, r, seed, prm, view):  # pragma: no co
             and _nothing_seen_through(pts, idx, cx, cy, r, vx, vy, th)
         )
     return ok, _arc_row(cx, cy, r, rms, chord, cov), idx
+
+
+@numba.njit(cache=True)
+def _shows_convex_side(pts, idx, cx, cy, r, view):  # pragma: no cover - compiled
+    """A pillar shows the scanner its convex side: the scanner is outside the circle and
+    its centre lies beyond its points."""
+    centre_range = np.sqrt((cx - view.x) ** 2 + (cy - view.y) ** 2)
+    if centre_range <= r:
+        return False
+    mean_range = 0.0
+    for k in range(idx.shape[0]):
+        mean_range += np.sqrt((pts[idx[k], 0] - view.x) ** 2 + (pts[idx[k], 1] - view.y) ** 2)
+    return centre_range > mean_range / idx.shape[0]
 
 
 @numba.njit(cache=True)
