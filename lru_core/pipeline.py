@@ -35,7 +35,7 @@ from .config import PipelineConfig
 from .config.preprocess import ScanBox
 from .frames import wrap_angle
 from .fusion import LaserOnlyKf, MotionFilter, UpdateReport, make_filter, warm_up_kernels
-from .fusion.consistency import FusionEvent
+from .fusion.consistency import REASON_MAP_REBUILT, FusionEvent
 from .scan_matching import LandmarkView, ScanMatcher, ScanMatchResult, ScanPrior
 from .types import ImuSample, LaserScan, Pose, PoseMeasurement, Rig, SensorSample
 
@@ -59,12 +59,15 @@ class PipelineOutput:
     latest_scans: Mapping[str, ScanMatchResult] = field(default_factory=dict)
     """Each scanner's most recent matching report (read-only), so that every output, at the
     IMU rate too, carries the target's current landmarks."""
+    scan_event: FusionEvent | None = None
+    """The recovery this step's scan carried out (its map discarded for a rebuild)."""
 
     @property
     def events(self) -> tuple[FusionEvent, ...]:
-        """The recoveries the filter carried out in this step (a re-acquisition after a gate
-        lock-out, a re-localisation after a coast), each with its reason code."""
-        return tuple(u.event for u in self.updates if u.event is not None)
+        """The recoveries carried out in this step (a re-acquisition after a gate lock-out, a
+        re-localisation after a coast, a map rebuild), each with its reason code."""
+        events = tuple(u.event for u in self.updates if u.event is not None)
+        return events + ((self.scan_event,) if self.scan_event is not None else ())
 
     def landmarks(self) -> tuple[LandmarkView, ...]:
         """The target's landmarks from each scanner's latest scan; ``points_body`` is in B."""
@@ -73,6 +76,17 @@ class PipelineOutput:
 
 _PLANE_AXES = {"xy": (0, 1, 5), "xz": (0, 2, 4)}
 """The pose axes (x, y, z, roll, pitch, yaw) a scan in each plane measures."""
+
+
+def _map_rebuild_event(result: ScanMatchResult, after_s: float) -> FusionEvent | None:
+    if not result.map_discarded:
+        return None
+    return FusionEvent(
+        t=result.t, kind="recovery", reason=REASON_MAP_REBUILT, source=result.scanner,
+        message=(f"{result.scanner} map rebuilt: its detections matched none of its landmarks "
+                 f"for {after_s:g} s"),
+        data={"detections": len(result.detections.all)},
+    )
 
 
 def uses_laser_only(config: PipelineConfig, rig: Rig, has_imu_data: bool = True) -> bool:
@@ -225,6 +239,7 @@ class LruPipeline:
             update=updates[-1] if updates else None,
             updates=updates,
             latest_scans=self._latest_scans,
+            scan_event=_map_rebuild_event(result, self.config.association.rebuild_after_s),
         )
 
     def _step_scan_laser_only(self, scan: LaserScan) -> PipelineOutput:

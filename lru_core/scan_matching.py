@@ -179,6 +179,9 @@ class ScanMatchResult:
     map_prior_pose: NDArray[np.float64] | None = None
     """For the reference scan: (6,) the pose (x, y, z, roll, pitch, yaw; m, rad) at ``map_t``
     the map was built with — the prior extrapolated as the de-skew did."""
+    map_discarded: bool = False
+    """Nothing matched this scanner's map for ``association.rebuild_after_s``: it was
+    discarded after this scan, and the next scan with landmarks builds a new one."""
 
     @cached_property
     def landmarks(self) -> tuple[LandmarkView, ...]:
@@ -302,6 +305,7 @@ class ScanMatcher:
         """Forget the reference and the map."""
         self.map = LandmarkMap(self.cfg.association)
         self.reference_t: float | None = None
+        self._unmatched_since: float | None = None
         self._matching: Matching = (
             ThesisMatcher(self.cfg) if self._thesis
             else MapMatcher(self.cfg, self.projection, self.map)
@@ -373,9 +377,23 @@ class ScanMatcher:
             )
         if is_reference and status == "ok":
             status = "reference"
+        discarded = not is_reference and self._map_is_lost(status, dets, scan.t)
+        if discarded:
+            self.reset()
         return self._result(pre, dets, rpy, timer, status=status, measurement=measurement,
                             is_reference=is_reference, ids=ids, fit=fit, dropped=dropped,
-                            map_t=map_t, map_prior_pose=map_prior)
+                            map_t=map_t, map_prior_pose=map_prior, map_discarded=discarded)
+
+    def _map_is_lost(self, status: str, dets: LandmarkSet, t: float) -> bool:
+        """True once scans that detected landmarks have matched none of the map's for
+        ``association.rebuild_after_s`` in a row."""
+        limit = self.cfg.association.rebuild_after_s
+        if status != "no_match" or not dets.all or limit <= 0.0:
+            self._unmatched_since = None
+            return False
+        if self._unmatched_since is None:
+            self._unmatched_since = t
+        return t - self._unmatched_since >= limit
 
     # -----------------------------------------------------------------------------------
     def _predicted_map(
@@ -467,6 +485,7 @@ class ScanMatcher:
         dropped: NDArray[np.float64] = _NO_DIRS,
         map_t: float | None = None,
         map_prior_pose: NDArray[np.float64] | None = None,
+        map_discarded: bool = False,
     ) -> ScanMatchResult:
         is_reference = is_reference and status in ("reference", "ok")
         return ScanMatchResult(
@@ -491,6 +510,7 @@ class ScanMatcher:
             timings=timer.timings(),
             map_t=map_t if is_reference else None,
             map_prior_pose=map_prior_pose if is_reference else None,
+            map_discarded=map_discarded,
         )
 
 

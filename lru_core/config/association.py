@@ -116,6 +116,18 @@ class AssociationConfig(StrictModel):
         True, description="Add landmarks first seen after the reference scan to the map."
     )
     max_landmarks: int = Field(32, ge=1, description="Upper bound on the map size per scanner.")
+    rebuild_after_s: float = Field(
+        2.0,
+        ge=0.0,
+        description=(
+            "A map that none of the scans' detections have matched for this long (every "
+            "scan 'no_match' although it detected landmarks) is wrong, e.g. built from one "
+            "pillar clipped by the box, with a wrong radius; it is rebuilt from the next scan "
+            "at the filter's prior, which the filter's map anchor then tracks (an event, "
+            "reason map_rebuilt). Without a match new landmarks never join the map, so such a "
+            "map stays wrong for good. 0: never, s."
+        ),
+    )
     max_mean_residual_m: float = Field(
         0.03,
         gt=0.0,

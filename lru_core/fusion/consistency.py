@@ -39,6 +39,9 @@ REASON_COAST = "coast_drift"
 """Reason code: while coasting, the coasted state drifted past the gate (re-localise)."""
 REASON_LOST = "lost"
 """Reason code: the status was LOST; the next measurement re-localises."""
+REASON_MAP_REBUILT = "map_rebuilt"
+"""Reason code: nothing matched one scanner's map for ``association.rebuild_after_s``; it is
+rebuilt from that scanner's next scan at the filter's prior."""
 
 
 @dataclass(frozen=True)
@@ -51,7 +54,7 @@ class FusionEvent:
     """``"recovery"``."""
     reason: str
     """Reason code: :data:`REASON_IN_A_ROW`, :data:`REASON_SHARE`, :data:`REASON_COAST`,
-    :data:`REASON_LOST`."""
+    :data:`REASON_LOST`, :data:`REASON_MAP_REBUILT`."""
     source: str
     """The scanner whose measurements were locked out."""
     message: str
