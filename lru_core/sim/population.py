@@ -10,8 +10,8 @@ structures. :data:`RANGES` states what is varied and over which ranges:
   in front, box corners (yawed boxes standing through the horizontal scan plane); slabs and
   horizontal tubes above and below for the vertical scanner;
 * wind turbine: a monopile 4–10 m across whose face is 6.5–12 m ahead, a boat landing in
-  front (two vertical tubes with bars, and a rest platform) and the transition-piece
-  platform above;
+  front (two vertical tubes with bars, and a rest platform; the face moves back so that
+  the landing, too, is 6.5 m or more ahead) and the transition-piece platform above;
 * for every platform: the scanners' mounts off nominal (or not), the systematic range-error
   pattern on or off (its seed and scale drawn), and the scanner noise.
 
@@ -347,14 +347,18 @@ def _wind_turbine(b: _Builder) -> None:
     radius = diameter / 2.0
     face = b.uniform("monopile_face_x_m")
     y_pile = b.uniform(-2.0, 2.0)
-    x_pile = face + radius
-    b.add("monopile", "cylinder", (x_pile, y_pile, -10.0), axis="z", radius_m=radius,
-          length_m=40.0, reflectivity=b.uniform(0.3, 0.7))
+    reflectivity = b.uniform(0.3, 0.7)
     # Boat landing: two vertical tubes standing off the face, bars between them, and a rest
     # platform above the waterline.
     standoff = b.uniform(0.6, 1.5)
     width = b.uniform(1.2, 2.6)
     tube_r = b.uniform("landing_tube_radius_m")
+    # The nearest surface, the landing, stays at 6.5 m or beyond, as on the jackets (it came
+    # as close as 5 m, inside the default box, which then cut it away).
+    face = max(face, 6.5 + standoff + tube_r)
+    x_pile = face + radius
+    b.add("monopile", "cylinder", (x_pile, y_pile, -10.0), axis="z", radius_m=radius,
+          length_m=40.0, reflectivity=reflectivity)
     x_tube = face - standoff
     z_tube = b.uniform(-3.0, -1.0)
     for side, sign in (("left", 1.0), ("right", -1.0)):

@@ -51,6 +51,9 @@ def test_draws_cover_the_stated_ranges_and_features():
         names = {prim["name"] for prim in g.table["primitives"]}
         assert {"monopile", "landing_tube_left", "landing_tube_right", "rest_platform",
                 "tp_platform"} <= names
+        # The nearest surface, the boat landing, is 6.5 m or more ahead, as on the jackets.
+        tube = next(prim for prim in g.table["primitives"] if prim["name"] == "landing_tube_left")
+        assert tube["center_m"][0] - tube["radius_m"] >= 6.5 - 1e-3
     # Every varied feature occurs, and so does its absence.
     for flag in ("wall", "thin_posts", "box_corners"):
         present = [bool(g.parameters[flag]) for g in jackets]
