@@ -172,17 +172,22 @@ def test_thesis_baseline_anchor_map_is_a_no_op() -> None:
     np.testing.assert_array_equal(before.position, after.position)
 
 
+def _gentle_sine_filter(duration_s: float):
+    """A gentle sine motion, its IMU samples and a default ESKF initialised on the first."""
+    rng = np.random.default_rng(SEED)
+    traj = sine_trajectory(amplitude_m=(0.2, 0.2, 0.3), frequency_hz=(0.15, 0.2, 0.25))
+    imu = synth_imu(traj, np.arange(0.0, duration_s, 0.01), rng, ImuErrorModel())
+    flt = Eskf(FusionConfig())
+    flt.initialise(imu[0].t, imu[0])
+    return traj, imu, flt
+
 
 def test_a_measurement_replayed_before_its_maps_anchor_is_taken_without_it() -> None:
     # The vertical scanner's map is anchored at 2.00 s (its slot is booked then); a
     # measurement of it stamped 1.98 s arrives late, so the history is replayed from before
     # the anchor existed. With the laser bias and its output floor on, that update has no
     # anchor, bias or map view to use and must leave them alone (it raised an IndexError).
-    rng = np.random.default_rng(SEED)
-    traj = sine_trajectory(amplitude_m=(0.2, 0.2, 0.3), frequency_hz=(0.15, 0.2, 0.25))
-    imu = synth_imu(traj, np.arange(0.0, 2.2, 0.01), rng, ImuErrorModel())
-    flt = Eskf(FusionConfig())
-    flt.initialise(imu[0].t, imu[0])
+    traj, imu, flt = _gentle_sine_filter(2.2)
     h_H, h_R = _rows([PoseAxis.X, PoseAxis.Y, PoseAxis.YAW], [SIGMA_M, SIGMA_M, SIGMA_RAD])
     v_H, v_R = _rows([PoseAxis.X, PoseAxis.Z, PoseAxis.PITCH], [SIGMA_M, SIGMA_M, SIGMA_RAD])
     systematic = np.diag([0.003, 0.003, 0.0005]) ** 2
@@ -215,11 +220,7 @@ def test_scan_offset_is_the_anchor_a_map_built_off_the_pose_sits_at() -> None:
     # A map built at a prior 0.5 m, 0.3 m and 0.2° off the filter's pose sits off by its
     # anchor: what a scan of it measures is pose − anchor, which the scanner's prior must
     # predict (a scanner without a map: zeros).
-    rng = np.random.default_rng(SEED)
-    traj = sine_trajectory(amplitude_m=(0.2, 0.2, 0.3), frequency_hz=(0.15, 0.2, 0.25))
-    imu = synth_imu(traj, np.arange(0.0, 0.5, 0.01), rng, ImuErrorModel())
-    flt = Eskf(FusionConfig())
-    flt.initialise(imu[0].t, imu[0])
+    _, imu, flt = _gentle_sine_filter(0.5)
     for sample in imu[1:]:
         flt.predict_to(sample)
     pose = flt.pose()
