@@ -36,6 +36,7 @@ from .config.preprocess import ScanBox
 from .frames import wrap_angle
 from .fusion import LaserOnlyKf, MotionFilter, UpdateReport, make_filter, warm_up_kernels
 from .fusion.consistency import REASON_MAP_REBUILT, FusionEvent
+from .projection import plane_pose_axes
 from .scan_matching import LandmarkView, ScanMatcher, ScanMatchResult, ScanPrior
 from .types import ImuSample, LaserScan, Pose, PoseMeasurement, Rig, SensorSample
 
@@ -72,10 +73,6 @@ class PipelineOutput:
     def landmarks(self) -> tuple[LandmarkView, ...]:
         """The target's landmarks from each scanner's latest scan; ``points_body`` is in B."""
         return tuple(lm for r in self.latest_scans.values() for lm in r.landmarks)
-
-
-_PLANE_AXES = {"xy": (0, 1, 5), "xz": (0, 2, 4)}
-"""The pose axes (x, y, z, roll, pitch, yaw) a scan in each plane measures."""
 
 
 def _map_rebuild_event(result: ScanMatchResult, after_s: float) -> FusionEvent | None:
@@ -279,7 +276,7 @@ class LruPipeline:
         measures move: levelling needs the body's own roll and pitch."""
         pose = self.filter.pose(t)
         offset = self.filter.scan_offset(matcher.scanner, t)
-        offset[[a for a in range(6) if a not in _PLANE_AXES[matcher.projection]]] = 0.0
+        offset[[a for a in range(6) if a not in plane_pose_axes(matcher.projection)]] = 0.0
         position, rpy = pose.position - offset[:3], wrap_angle(pose.rpy - offset[3:])
         return ScanPrior(
             t=t,

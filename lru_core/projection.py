@@ -74,6 +74,12 @@ def plane_angle_axis(projection: Projection) -> tuple[PoseAxis, float]:
     return (PoseAxis.YAW, 1.0) if projection == "xy" else (PoseAxis.PITCH, -1.0)
 
 
+def plane_pose_axes(projection: Projection) -> tuple[int, int, int]:
+    """The three pose axes (of x, y, z, roll, pitch, yaw) a fit in the plane measures."""
+    a, b = PLANE_AXES[projection]
+    return a, b, int(plane_angle_axis(projection)[0])
+
+
 def plane_to_pose(
     projection: Projection,
     translation: ArrayLike,

@@ -360,7 +360,8 @@ def _arc_piece(pts, beam, usable, idx, prm, view):  # pragma: no cover - compile
     the largest pillar's. Growing (walk within twice the inlier distance, refit, a few
     times) matters: a 0.7 m piece of a 4 m monopile fits a 10–17 m circle, which keeps
     the pillar's points only a little beyond the piece's ends, and each refit over more of
-    the side bends it closer to the pillar. A wall's points never bend it."""
+    the side bends it closer to the pillar. What a wall can bend it into (a wall the
+    scanner bows, grown into the next at a corner) is no pillar: concave, or a corner."""
     sigma_floor = prm.noise_sigma_m
     grow = 2.0 * prm.inlier_distance_m
     cx, cy, r, c_rms, cov, ok = _circle_fit(pts, idx, 3, 0.02, sigma_floor)
@@ -387,9 +388,7 @@ def _arc_piece(pts, beam, usable, idx, prm, view):  # pragma: no cover - compile
         return False
     # Grown around a room's or a box's corner, a circle beats one line too; two lines
     # meeting there beat the circle, and the line stays a line.
-    return not (
-        n >= 8 and ee_corner / max(n - 4, 1) < prm.corner_variance_ratio * ee_circle / (n - 3)
-    )
+    return not _is_corner(n, ee_corner, ee_circle, prm)
 
 
 @numba.njit(cache=True)
@@ -609,9 +608,14 @@ def _looks_round(pts, idx, rms, prm):  # pragma: no cover - compiled
     sigma2 = max(ee_circle / max(n - 3, 1), prm.noise_sigma_m * prm.noise_sigma_m)
     if (ee_line - ee_circle) / sigma2 < prm.min_curvature_significance:
         return False
-    return not (
-        n >= 8 and ee_corner / max(n - 4, 1) < prm.corner_variance_ratio * ee_circle / (n - 3)
-    )
+    return not _is_corner(n, ee_corner, ee_circle, prm)
+
+
+@numba.njit(cache=True, inline="always")
+def _is_corner(n, ee_corner, ee_circle, prm):  # pragma: no cover - compiled
+    """Two lines meeting at one of the ``n`` points leave clearly less residual variance
+    than the circle (``corner_variance_ratio``): a box corner, not a pillar."""
+    return n >= 8 and ee_corner / max(n - 4, 1) < prm.corner_variance_ratio * ee_circle / (n - 3)
 
 
 @numba.njit(cache=True)
