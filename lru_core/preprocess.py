@@ -51,6 +51,10 @@ class PreprocessedScan:
     """Beams in the raw scan."""
     n_echo: int
     """Beams with an echo within the range limits."""
+    dropped_points: NDArray[np.float64]
+    """(n_beams, 2) by beam index, the plane coordinates of each echo within the range limits
+    that the boxes dropped, NaN elsewhere: what the box cut away still hides what lies
+    behind it (landmark detection bridges it as any occluder)."""
 
     @property
     def count(self) -> int:
@@ -137,6 +141,7 @@ def _preprocess_kernel(  # noqa: PLR0913
     pts = np.empty((n, 2))
     lev = np.empty((n, 3))
     idx = np.empty(n, dtype=np.int64)
+    dropped = np.full((n, 2), np.nan)
     k = 0
     n_echo = 0
     for i in range(n):
@@ -184,11 +189,12 @@ def _preprocess_kernel(  # noqa: PLR0913
                 else:
                     excluded = True
                     break
-        if excluded or not included:
+        if excluded or not included or (
+            use_dyn and (ga < dyn_box[0] or ga > dyn_box[1] or gb < dyn_box[2] or gb > dyn_box[3])
+        ):
+            dropped[i, 0] = pa
+            dropped[i, 1] = pb
             continue
-        if use_dyn:
-            if ga < dyn_box[0] or ga > dyn_box[1] or gb < dyn_box[2] or gb > dyn_box[3]:
-                continue
         pts[k, 0] = pa
         pts[k, 1] = pb
         lev[k, 0] = lx
@@ -196,7 +202,7 @@ def _preprocess_kernel(  # noqa: PLR0913
         lev[k, 2] = lz
         idx[k] = i
         k += 1
-    return pts[:k], lev[:k], idx[:k], n_echo
+    return pts[:k], lev[:k], idx[:k], n_echo, dropped
 
 
 _EVERY_ECHO = BoxSet(
@@ -277,7 +283,7 @@ def preprocess_scan(
     if boxes is None:
         boxes = cfg.boxes_for(scan.scanner)
     box_set = boxes if isinstance(boxes, BoxSet) else _box_set(tuple(boxes))
-    pts, lev, idx, n_echo = _preprocess_kernel(
+    pts, lev, idx, n_echo, dropped = _preprocess_kernel(
         scan.ranges,
         cos_t,
         sin_t,
@@ -311,4 +317,5 @@ def preprocess_scan(
         position=pos,
         n_beams=scan.count,
         n_echo=int(n_echo),
+        dropped_points=dropped,
     )

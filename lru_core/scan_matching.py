@@ -339,6 +339,7 @@ class ScanMatcher:
             pre.points, pre.beam_index, self._landmark_cfg, self.rng, viewpoint, scan.step_rad,
             predicted=None if is_reference else self._predicted_map(seed_t),
             extent_margin_m=self.cfg.association.line_extent_margin_m,
+            dropped_points=pre.dropped_points,
         )
         timer.lap("landmarks")
         beam_dt = abs(scan.step_rad) / (2.0 * np.pi * scan.scan_rate_hz)
@@ -385,11 +386,14 @@ class ScanMatcher:
                             map_t=map_t, map_prior_pose=map_prior, map_discarded=discarded)
 
     def _map_is_lost(self, status: str, dets: LandmarkSet, t: float) -> bool:
-        """True once scans that detected landmarks have matched none of the map's for
-        ``association.rebuild_after_s`` in a row."""
+        """True once no scan has matched the map for ``association.rebuild_after_s`` since
+        one first detected landmarks it did not match, and this one did again. A scan that
+        detected nothing says nothing about the map either way."""
         limit = self.cfg.association.rebuild_after_s
-        if status != "no_match" or not dets.all or limit <= 0.0:
+        if status != "no_match" or limit <= 0.0:
             self._unmatched_since = None
+            return False
+        if not dets.all:
             return False
         if self._unmatched_since is None:
             self._unmatched_since = t

@@ -113,15 +113,19 @@ class SearchParams(NamedTuple):
 
 
 class View(NamedTuple):
-    """Per scan: the scanner's position in the points' frame, m, and its beam step, rad
-    (0: no early stop)."""
+    """Per scan: the scanner's position in the points' frame, m, its beam step, rad (0: no
+    early stop), and by beam the echoes the boxes dropped."""
 
     x: float
     y: float
     beam_step_rad: float
+    dropped: NDArray[np.float64]
+    """(n_beams, 2) by beam index, where an echo the boxes dropped lies in the points' frame
+    (NaN: none, or kept): a landing tube the box cut away still hides what is behind it."""
 
 
-_NO_VIEW = View(0.0, 0.0, 0.0)
+_NO_DROPPED = np.full((0, 2), np.nan)
+_NO_VIEW = View(0.0, 0.0, 0.0, _NO_DROPPED)
 
 
 @lru_cache(maxsize=16)
@@ -186,11 +190,12 @@ def _residual(pts, i, kind, p0, p1, p2):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, inline="always")
-def _hidden_by_nearer(pts, i, cx, cy, r, view, margin):  # pragma: no cover - compiled
-    """Point ``i`` lies on a ray that meets the circle, more than ``margin`` in front of it:
-    something nearer hides the circle along that beam (a landing tube before a monopile)."""
-    ux = pts[i, 0] - view.x
-    uy = pts[i, 1] - view.y
+def _hidden_by_nearer(px, py, cx, cy, r, view, margin):  # pragma: no cover - compiled
+    """An echo at (px, py) lies on a ray that meets the circle, more than ``margin`` in front
+    of it: something nearer hides the circle along that beam (a landing tube before a
+    monopile)."""
+    ux = px - view.x
+    uy = py - view.y
     rng = np.sqrt(ux * ux + uy * uy)
     if rng <= 0.0:
         return False
@@ -223,7 +228,16 @@ def _walk_one_way(pts, beam, usable, kind, p0, p1, p2, seed, step, th, prm,
     bridged = False
     i = seed + step
     while 0 <= i < n:
-        miss += (beam[i] - beam[i - step]) * step - 1
+        for b in range(beam[i - step] + step, beam[i], step):
+            # A beam without a point: no echo (a miss), or one the boxes dropped, which may
+            # hide the circle as a kept one would.
+            if (bridge and b < view.dropped.shape[0] and view.dropped[b, 0] == view.dropped[b, 0]
+                    and _hidden_by_nearer(view.dropped[b, 0], view.dropped[b, 1], p0, p1, p2,
+                                          view, 3.0 * th)):
+                bridged = True
+                miss = 0
+            else:
+                miss += 1
         if miss > max_miss:
             break
         if usable[i] and _residual(pts, i, kind, p0, p1, p2) < th:
@@ -236,7 +250,7 @@ def _walk_one_way(pts, beam, usable, kind, p0, p1, p2, seed, step, th, prm,
             end = i
             miss = 0
             bridged = False
-        elif bridge and _hidden_by_nearer(pts, i, p0, p1, p2, view, 3.0 * th):
+        elif bridge and _hidden_by_nearer(pts[i, 0], pts[i, 1], p0, p1, p2, view, 3.0 * th):
             # The occluder's edge explains the mixed pixels just before it.
             bridged = True
             miss = 0
@@ -845,9 +859,10 @@ def _withhold_explained(pts, avail, geom, th, margin):  # pragma: no cover - com
             avail[i] = False
 
 
-def _view(viewpoint, beam_step_rad) -> View:
+def _view(viewpoint, beam_step_rad, dropped=None) -> View:
     vx, vy = (0.0, 0.0) if viewpoint is None else (float(viewpoint[0]), float(viewpoint[1]))
-    return View(vx, vy, abs(float(beam_step_rad)) if beam_step_rad else 0.0)
+    cut = _NO_DROPPED if dropped is None else np.ascontiguousarray(dropped, dtype=np.float64)
+    return View(vx, vy, abs(float(beam_step_rad)) if beam_step_rad else 0.0, cut)
 
 
 @numba.njit(cache=True)
@@ -993,6 +1008,7 @@ def detect_landmarks(
     beam_step_rad: float | None = None,
     predicted: tuple[NDArray[np.int64], NDArray[np.float64]] | None = None,
     extent_margin_m: float = 0.5,
+    dropped_points: NDArray[np.float64] | None = None,
 ) -> LandmarkSet:
     """Lines first, then arcs on the remaining points (thesis 4.3).
 
@@ -1002,6 +1018,8 @@ def detect_landmarks(
     frame (the prediction). With ``cfg.claim_predicted`` each is refit on the points it
     explains (a line: within its extent ± ``extent_margin_m``) before the random search,
     which then only looks for what they leave (``LandmarkConfig.claim_predicted``).
+    ``dropped_points`` (n_beams, 2), by beam, the echoes the boxes dropped (NaN where none):
+    with ``arc.bridge_occlusions`` an arc's run goes on behind those nearer than it too.
     """
     pts = np.ascontiguousarray(points, dtype=np.float64)
     beam = np.ascontiguousarray(beam_index, dtype=np.int64)
@@ -1016,7 +1034,7 @@ def detect_landmarks(
         lines_predicted = geometry[kinds == KIND_LINE]
         arcs_predicted = geometry[kinds == KIND_ARC]
     margin = float(extent_margin_m)
-    view = _view(viewpoint, beam_step_rad)
+    view = _view(viewpoint, beam_step_rad, dropped_points)
     line_rows = _rows(pts, beam, line_params, rng, avail, labels, 0, view,
                       predicted=lines_predicted, margin=margin)
     line_rows = _merged_lines(pts, beam, line_rows, labels, avail, cfg)

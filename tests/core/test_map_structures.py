@@ -286,3 +286,30 @@ def test_a_wider_concentric_circle_is_not_the_map_pillar():
     assert sorted(same.pairs) == [(0, 0), (1, 1), (2, 2)]
     wider, _ = m.associate(arc_set(3.89), np.zeros(2))
     assert sorted(wider.pairs) == [(1, 1), (2, 2)]
+
+
+def test_tubes_the_box_cut_away_still_hide_the_monopile_behind_them():
+    # The box starts between the landing and the monopile: the tubes' echoes are dropped, and
+    # the beams they return look like beams without an echo, unless detection is told where
+    # the dropped echoes lie (PreprocessedScan.dropped_points).
+    from lru_core.config.preprocess import BoundingBox
+
+    scene, centre = _monopile_behind_its_boat_landing()
+    pre_cfg = PreprocessConfig(box=BoundingBox(x_min_m=8.7, x_max_m=20.0, second_min_m=-15.0,
+                                               second_max_m=15.0))
+    for seed in range(3):
+        scan = render_scan(scene, H, static_pose(), rng=np.random.default_rng(seed),
+                           mixed_pixel_prob=0.5, noise_sigma=0.0115)
+        pre = preprocess_scan(scan, H, pre_cfg, "xy")
+        assert np.isfinite(pre.dropped_points[:, 0]).sum() >= 20  # the tubes, cut away
+        assert np.all(np.isnan(pre.dropped_points[pre.beam_index]))  # kept beams: none
+
+        def monopiles(**kw):
+            found = detect_landmarks(pre.points, pre.beam_index, LandmarkConfig(),
+                                     np.random.default_rng(seed), None, STEP, **kw)
+            return [a for a in found.arcs if np.hypot(*(a.centre - centre)) < 0.1]
+
+        whole = monopiles(dropped_points=pre.dropped_points)
+        assert len(whole) == 1 and abs(whole[0].radius - 2.41) < 0.03, seed
+        assert np.ptp(pre.points[whole[0].inliers, 1]) > 1.9 + 0.6
+        assert not monopiles(), seed
