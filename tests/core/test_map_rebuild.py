@@ -23,12 +23,14 @@ LATER = Scene([Pillar(8.0, 4.0, 0.35), Pillar(11.0, -3.0, 0.5), Wall(14.0, -8, 1
 """What every later scan sees: none of it is in the first map."""
 
 
-def _statuses(cfg: PipelineConfig, scans: int = 80):
+def _statuses(cfg: PipelineConfig, scans: int = 80, blank_every: int = 0):
     matcher = ScanMatcher(cfg, RIG, "horizontal")
     rng = np.random.default_rng(4)
     out = []
     for k in range(scans):
         scene = FIRST if k == 0 else LATER
+        if blank_every and k % blank_every == 0 and k:
+            scene = Scene([])  # nothing in view: no detection, no word on the map
         scan = render_scan(scene, H, static_pose(), t0=0.04 * k, rng=rng)
         res = matcher.process(scan, ScanPrior(scan.t, np.zeros(3), np.zeros(3), converged=True,
                                               reference_from_prior=True))
@@ -48,6 +50,14 @@ def test_a_map_nothing_matches_for_2_s_is_rebuilt_from_the_next_scan():
     # The next scan builds the new map, and the scans after it match it.
     assert results[k + 1].is_reference
     assert all(r.status == "ok" for r in results[k + 2 :])
+
+
+def test_scans_that_detect_nothing_do_not_restart_the_clock():
+    results = _statuses(PipelineConfig(), blank_every=3)
+    discarded = [k for k, r in enumerate(results) if r.map_discarded]
+    assert len(discarded) == 1
+    assert results[discarded[0]].t - results[1].t < 2.1
+    assert results[discarded[0]].detections.all
 
 
 def test_rebuild_after_0_keeps_the_map_for_good():
