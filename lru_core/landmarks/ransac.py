@@ -210,6 +210,14 @@ def _hidden_by_nearer(px, py, cx, cy, r, view, margin):  # pragma: no cover - co
 
 
 @numba.njit(cache=True, inline="always")
+def _dropped_hides(view, b, cx, cy, r, margin):  # pragma: no cover - compiled
+    """Beam ``b`` returned an echo the boxes dropped, and it hides the circle."""
+    if b >= view.dropped.shape[0] or not np.isfinite(view.dropped[b, 0]):
+        return False
+    return _hidden_by_nearer(view.dropped[b, 0], view.dropped[b, 1], cx, cy, r, view, margin)
+
+
+@numba.njit(cache=True, inline="always")
 def _walk_one_way(pts, beam, usable, kind, p0, p1, p2, seed, step, th, prm,
                   view):  # pragma: no cover - compiled
     """Walk from ``seed`` in beam order (``step`` = +1 or −1) while points stay inliers,
@@ -231,9 +239,7 @@ def _walk_one_way(pts, beam, usable, kind, p0, p1, p2, seed, step, th, prm,
         for b in range(beam[i - step] + step, beam[i], step):
             # A beam without a point: no echo (a miss), or one the boxes dropped, which may
             # hide the circle as a kept one would.
-            if (bridge and b < view.dropped.shape[0] and view.dropped[b, 0] == view.dropped[b, 0]
-                    and _hidden_by_nearer(view.dropped[b, 0], view.dropped[b, 1], p0, p1, p2,
-                                          view, 3.0 * th)):
+            if bridge and _dropped_hides(view, b, p0, p1, p2, 3.0 * th):
                 bridged = True
                 miss = 0
             else:
