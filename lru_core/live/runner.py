@@ -267,8 +267,8 @@ class LiveRunner:
                 log.exception("pipeline step failed on a %s sample", type(sample).__name__)
             return
         self._send(item, out)
-        if out.updates and self.on_fusion_event is not None:
-            for event in out.events:
+        if self.on_fusion_event is not None:
+            for event in out.events:  # a filter's recovery, or a scan's map rebuild
                 self.on_fusion_event(event)
         if is_scan and self.on_scan is not None:
             self.on_scan(item, out.scan_result, out.pose)

@@ -108,8 +108,7 @@ def replay(
             result.imu_step_s.append(dt)
         if output.pose is not None and output.emit:
             result.poses.append(output.pose)
-        if output.updates:
-            result.events.extend(output.events)
+        result.events.extend(output.events)
         if output.scan_result is not None:
             result.points_kept += output.scan_result.points_kept
             result.points_dropped += output.scan_result.points_dropped

@@ -10,8 +10,9 @@ import numpy as np
 
 from lru_core.config.pipeline import PipelineConfig
 from lru_core.fusion.consistency import REASON_MAP_REBUILT
-from lru_core.pipeline import LruPipeline
+from lru_core.runner.replay import replay
 from lru_core.scan_matching import ScanMatcher, ScanPrior
+from lru_core.sources import InMemorySource
 from lru_core.types import default_rig
 from tests.helpers.scan_scenes import Pillar, Scene, Wall, render_scan, static_pose
 
@@ -69,25 +70,20 @@ def test_rebuild_after_0_keeps_the_map_for_good():
     assert all(r.status == "no_match" for r in results[1:])
 
 
-def test_the_pipeline_reports_the_rebuild_as_a_recovery_event():
-    cfg = PipelineConfig()
-    rig = RIG
-    pipeline = LruPipeline(cfg, rig)
-    rng = np.random.default_rng(5)
+def test_replay_reports_the_rebuild_as_a_recovery_event():
+    # Through the replay runner that lru replay uses: the rebuild comes with a scan step that
+    # applied no measurement, and its event must still reach the result (and so the printout).
     from lru_core.fusion.synthetic import ImuErrorModel, sine_trajectory, synth_imu
 
+    rng = np.random.default_rng(5)
     traj = sine_trajectory(amplitude_m=(0.0, 0.0, 0.0), frequency_hz=(0.1, 0.1, 0.1))
-    imu = synth_imu(traj, np.arange(0.0, 5.0, 0.01), rng, ImuErrorModel())
-    events = []
-    k = 0
-    for sample in imu:
-        out = pipeline.step(sample)
-        events += out.events
-        if pipeline.filter.initialised and abs(sample.t / 0.04 - round(sample.t / 0.04)) < 1e-6:
-            scene = FIRST if k == 0 else LATER
-            scan = render_scan(scene, H, static_pose(), t0=sample.t, rng=rng)
-            events += pipeline.step(scan).events
-            k += 1
-    rebuilt = [e for e in events if e.reason == REASON_MAP_REBUILT]
+    samples: list = list(synth_imu(traj, np.arange(0.0, 5.0, 0.01), rng, ImuErrorModel()))
+    for k, t in enumerate(np.arange(1.0, 5.0, 0.04)):
+        samples.append(render_scan(FIRST if k == 0 else LATER, H, static_pose(),
+                                   t0=float(t) + 0.005, rng=rng))
+    samples.sort(key=lambda sample: sample.t)
+    result = replay(InMemorySource(RIG, samples), PipelineConfig())
+    rebuilt = [e for e in result.events if e.reason == REASON_MAP_REBUILT]
     assert len(rebuilt) == 1 and rebuilt[0].source == "horizontal"
     assert rebuilt[0].kind == "recovery" and "rebuilt" in rebuilt[0].message
+    assert 3.0 <= rebuilt[0].t <= 3.2  # 2 s after the first scan that matched nothing
