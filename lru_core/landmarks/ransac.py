@@ -236,14 +236,17 @@ def _walk_one_way(pts, beam, usable, kind, p0, p1, p2, seed, step, th, prm,
     bridged = False
     i = seed + step
     while 0 <= i < n:
-        for b in range(beam[i - step] + step, beam[i], step):
-            # A beam without a point: no echo (a miss), or one the boxes dropped, which may
-            # hide the circle as a kept one would.
-            if bridge and _dropped_hides(view, b, p0, p1, p2, 3.0 * th):
-                bridged = True
-                miss = 0
-            else:
-                miss += 1
+        if not bridge:
+            miss += (beam[i] - beam[i - step]) * step - 1
+        else:
+            for b in range(beam[i - step] + step, beam[i], step):
+                # A beam without a point: no echo (a miss), or one the boxes dropped, which
+                # may hide the circle as a kept one would.
+                if _dropped_hides(view, b, p0, p1, p2, 3.0 * th):
+                    bridged = True
+                    miss = 0
+                else:
+                    miss += 1
         if miss > max_miss:
             break
         if usable[i] and _residual(pts, i, kind, p0, p1, p2) < th:
