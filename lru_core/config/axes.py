@@ -33,3 +33,12 @@ class AxesConfig(StrictModel):
         description="An axis no accepted measurement has constrained for this long (since "
         "the reference, at the start) is unmeasured, s.",
     )
+    heading_lever_m: float = Field(
+        10.0, gt=0.0,
+        description="Without the laser, heading is what drifts (roll and pitch stay on "
+        "gravity): an unmeasured yaw's σ floor grows by the gyro-bias prior "
+        "(fusion.initial_gyro_bias_sigma_deg_s) per second since it was last measured, and "
+        "an unmeasured x or y's by that times this lever, the range of a typical target, m. "
+        "A map of one pillar leaves sway and yaw one unmeasured combination, and the "
+        "filter's own σ for it said 1° while yaw drifted 3.8°.",
+    )

@@ -80,6 +80,7 @@ class AxisTracker:
         gravity_axes: Iterable[PoseAxis] = GRAVITY_AXES,
         lost_sigma_m: float = math.inf,
         unobservable_axes: Iterable[PoseAxis] = (),
+        heading_drift_rad_s: float = 0.0,
     ) -> None:
         self.cfg = cfg
         self.lost_sigma_m = float(lost_sigma_m)
@@ -93,6 +94,10 @@ class AxisTracker:
         self._last = [-math.inf] * 6
         self._last_any = -math.inf
         self._floors = (cfg.measured_sigma_m,) * 3 + (self._max_sigma_rad,) * 3
+        lever = float(cfg.heading_lever_m)
+        self._drift = (lever * heading_drift_rad_s,) * 2 + (0.0, 0.0, 0.0, heading_drift_rad_s)
+        """Per axis, how fast an unmeasured one's floor grows (m/s, rad/s): heading and what
+        it moves over the lever; heave, roll and pitch stay on gravity."""
         self._always = _mask(self.unobservable_axes)
         self._never = _mask(self.gravity_axes)
 
@@ -120,7 +125,8 @@ class AxisTracker:
         heave at σ 0.2 cm), and "not measured" must not come with a confident number. In
         a coast (no laser at all) the filter's own growing σ is the honest one for the axes
         the laser measured until it stopped; an axis already unmeasured before keeps the
-        bound (its σ must not drop because the other sensors died too).
+        bound (its σ must not drop because the other sensors died too). Yaw, x and y drift
+        with the heading: their bound grows with the time since they were last measured.
         Row and column are scaled together: correlations and positive definiteness stay."""
         if not unmeasured:
             return covariance
@@ -130,7 +136,9 @@ class AxisTracker:
         for a in unmeasured:
             if coasting and self._last[a] >= coast_from:
                 continue
-            floors[a] = self._floors[a] * self._floors[a]
+            age = max(float(t) - self._last[a], 0.0) if math.isfinite(self._last[a]) else 0.0
+            drift = self._drift[a] * age
+            floors[a] = self._floors[a] * self._floors[a] + drift * drift
         return raise_variances(covariance, floors)
 
     def unmeasured(

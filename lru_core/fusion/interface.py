@@ -297,7 +297,8 @@ class StatusTracker:
         self.accepted_since_reference = 0
         self.reached_ok = False
         self.axes = AxisTracker(
-            cfg.axes, gravity_axes, cfg.lost_position_sigma_m, unobservable_axes
+            cfg.axes, gravity_axes, cfg.lost_position_sigma_m, unobservable_axes,
+            heading_drift_rad_s=math.radians(cfg.initial_gyro_bias_sigma_deg_s),
         )
 
     def reset_reference(self, t: float) -> None:

@@ -167,3 +167,30 @@ def test_unobservable_heave_is_flagged_and_its_sigma_grows_the_other_axes_stay_o
     z_err = np.abs(np.array([p.position[Z] for p in poses])
                    - np.interp([p.t for p in poses], truth_z.t, truth_z.position[:, 2]))
     assert np.all(z_err < 3 * sz)
+
+
+def test_an_unmeasured_heading_and_what_it_moves_drift_but_gravity_axes_do_not():
+    # One pillar: x measured, y and yaw only as one combination (y + 10 m · yaw), heave not at
+    # all. Without the laser on it the heading drifts by the gyro bias: yaw's floor grows by
+    # the bias prior per second since yaw was last measured, y's by that times the lever;
+    # heave (held through pitch, on gravity) keeps the constant bound.
+    from lru_core.config.axes import AxesConfig
+    from lru_core.fusion.axes import AxisTracker
+
+    cfg = AxesConfig()
+    drift = np.deg2rad(0.15)
+    tracker = AxisTracker(cfg, heading_drift_rad_s=drift)
+    tracker.reset_reference(0.0)
+    unit = np.eye(6)
+    for k in range(200):
+        m = _rows(unit[X], unit[Y] + 10.0 * unit[YAW], sigma=0.002)
+        tracker.observe(PoseMeasurement(0.1 * k, "s", m.z, m.H, m.R))
+    cov = np.diag([1e-6, 1e-6, 1e-6, 1e-7, 1e-7, 1e-7])
+    sigma = np.sqrt(np.diag(tracker.widen(cov, tracker.unmeasured(20.0), 20.0)))
+    assert {Y, Z, YAW} <= tracker.unmeasured(20.0) and X not in tracker.unmeasured(20.0)
+    bound_rad = np.deg2rad(cfg.measured_sigma_deg)
+    assert sigma[YAW] == pytest.approx(np.hypot(bound_rad, drift * 20.0))
+    assert sigma[Y] == pytest.approx(np.hypot(cfg.measured_sigma_m,
+                                              cfg.heading_lever_m * drift * 20.0))
+    assert sigma[Z] == pytest.approx(cfg.measured_sigma_m)
+    assert sigma[X] == pytest.approx(1e-3)
