@@ -34,15 +34,18 @@ from ._toml import validate
 from .platforms import Platform, PlatformSpec, platform_from_spec
 
 WIND_TURBINE_FRACTION = 0.25
+NEAREST_SURFACE_M = 6.5
+"""No generated surface is nearer than this, m: the default box's near edge (the LRU's
+6.5–20 m working range)."""
 
 RANGES: dict[str, tuple[float, float]] = {
     "legs": (3, 6),
     "leg_radius_m": (0.1, 1.0),
-    "leg_x_m": (6.5, 20.0),
+    "leg_x_m": (NEAREST_SURFACE_M, 20.0),
     "leg_y_m": (-9.0, 9.0),
     "post_radius_m": (0.02, 0.05),
     "monopile_diameter_m": (4.0, 10.0),
-    "monopile_face_x_m": (6.5, 12.0),
+    "monopile_face_x_m": (NEAREST_SURFACE_M, 12.0),
     "landing_tube_radius_m": (0.1, 0.3),
     "transition_platform_z_m": (5.0, 11.0),
     "mount_offset_m": (-0.05, 0.05),
@@ -246,7 +249,7 @@ def _jacket(b: _Builder) -> None:
         for _ in range(200):
             x = float(rng.uniform(max(x_lo, front - 0.5), min(x_hi, front + 8.0)))
             y = b.uniform("leg_y_m")
-            # The nearest surface stays at 6.5 m or beyond.
+            # The nearest surface stays at NEAREST_SURFACE_M or beyond.
             if x - radius >= x_lo - 1e-9 and b.free(x, y, radius, gap=1.0):
                 break
         else:  # pragma: no cover - 200 tries in an 18 m × 8 m area always find room
@@ -310,7 +313,7 @@ def _box_corners(b: _Builder) -> None:
         size = (b.uniform(0.6, 2.0), b.uniform(0.6, 2.0), b.uniform(6.0, 12.0))
         half = 0.5 * math.hypot(size[0], size[1])
         for _ in range(50):
-            x, y = b.uniform(6.5 + half, 18.0), b.uniform(-8.0, 8.0)
+            x, y = b.uniform(NEAREST_SURFACE_M + half, 18.0), b.uniform(-8.0, 8.0)
             if b.free(x, y, half):
                 b.add(f"corner_{k}", "box", (x, y, b.uniform(-1.0, 1.0)), size_m=size,
                       rpy_deg=(0.0, 0.0, b.uniform(20.0, 70.0)))
@@ -330,7 +333,8 @@ def _slabs_and_tubes(b: _Builder) -> None:
     for k in range(slabs):
         depth, width = b.uniform(0.8, 4.0), b.uniform(4.0, 14.0)
         thickness = b.uniform(0.04, 0.4)
-        b.add(f"slab_{k}", "box", (b.uniform(6.5 + depth / 2, 18.0), b.uniform(-2.0, 2.0),
+        b.add(f"slab_{k}", "box", (b.uniform(NEAREST_SURFACE_M + depth / 2, 18.0),
+                                   b.uniform(-2.0, 2.0),
                                    b.height_off_plane()),
               size_m=(depth, width, thickness), reflectivity=b.uniform(0.2, 0.7))
     for k in range(tubes):
@@ -353,9 +357,9 @@ def _wind_turbine(b: _Builder) -> None:
     standoff = b.uniform(0.6, 1.5)
     width = b.uniform(1.2, 2.6)
     tube_r = b.uniform("landing_tube_radius_m")
-    # The nearest surface, the landing, stays at 6.5 m or beyond, as on the jackets (it came
-    # as close as 5 m, inside the default box, which then cut it away).
-    face = max(face, 6.5 + standoff + tube_r)
+    # The nearest surface, the landing, stays at NEAREST_SURFACE_M or beyond, as on the
+    # jackets (it came as close as 5 m, inside the default box, which then cut it away).
+    face = max(face, NEAREST_SURFACE_M + standoff + tube_r)
     x_pile = face + radius
     b.add("monopile", "cylinder", (x_pile, y_pile, -10.0), axis="z", radius_m=radius,
           length_m=40.0, reflectivity=reflectivity)
