@@ -190,23 +190,33 @@ def _residual(pts, i, kind, p0, p1, p2):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, inline="always")
+def _ray_past_centre(px, py, cx, cy, vx, vy):  # pragma: no cover - compiled
+    """The ray from the scanner at (vx, vy) through an echo at (px, py), against a circle
+    centred at (cx, cy) → (range of the echo, unit ray (ux, uy), the centre's distance along
+    the ray and its distance from it). The ray meets a circle of radius r where
+    ``along − √(r² − perp²)``, if ``perp < r``."""
+    ux = px - vx
+    uy = py - vy
+    rng = np.sqrt(ux * ux + uy * uy)
+    if rng > 0.0:
+        ux /= rng
+        uy /= rng
+    wx = cx - vx
+    wy = cy - vy
+    return rng, ux, uy, wx * ux + wy * uy, abs(wx * uy - wy * ux)
+
+
+@numba.njit(cache=True, inline="always")
 def _hidden_by_nearer(px, py, cx, cy, r, view, margin):  # pragma: no cover - compiled
     """An echo at (px, py) lies on a ray that meets the circle, more than ``margin`` in front
     of it: something nearer hides the circle along that beam (a landing tube before a
     monopile)."""
-    ux = px - view.x
-    uy = py - view.y
-    rng = np.sqrt(ux * ux + uy * uy)
+    rng, _, _, along, perp = _ray_past_centre(px, py, cx, cy, view.x, view.y)
     if rng <= 0.0:
         return False
-    ux /= rng
-    uy /= rng
-    wx = cx - view.x
-    wy = cy - view.y
-    perp = abs(wx * uy - wy * ux)
     if perp >= r:
         return False  # beyond the silhouette: the circle would not be seen there anyway
-    return rng < wx * ux + wy * uy - np.sqrt(r * r - perp * perp) - margin
+    return rng < along - np.sqrt(r * r - perp * perp) - margin
 
 
 @numba.njit(cache=True, inline="always")
@@ -476,15 +486,7 @@ def _free_space_ok(pts, beam, end, step, cx, cy, r, vx, vy, th):  # pragma: no c
             return True
         if abs(beam[j] - beam[i]) > 2:
             return True  # no echo / out of the box beyond: nothing contradicts a pillar
-        ux = pts[j, 0] - vx
-        uy = pts[j, 1] - vy
-        rng = np.sqrt(ux * ux + uy * uy)
-        ux /= rng
-        uy /= rng
-        wx = cx - vx
-        wy = cy - vy
-        along = wx * ux + wy * uy
-        perp = abs(wx * uy - wy * ux)
+        rng, ux, uy, along, perp = _ray_past_centre(pts[j, 0], pts[j, 1], cx, cy, vx, vy)
         if perp < r:
             hit = along - np.sqrt(r * r - perp * perp)
             if rng < hit - 3.0 * th:
@@ -509,23 +511,16 @@ def _nothing_seen_through(pts, idx, cx, cy, r, vx, vy, th):  # pragma: no cover 
     circle of a torso's size, but the wall shows between them. Points in front (a landing
     tube before a monopile) are occlusion and allowed; grazing rays near the rim may return
     a mixed pixel from behind and are left alone."""
-    wx = cx - vx
-    wy = cy - vy
     k = 0
     for j in range(idx[0] + 1, idx[idx.shape[0] - 1]):
         while idx[k] < j:
             k += 1
         if idx[k] == j:
             continue
-        ux = pts[j, 0] - vx
-        uy = pts[j, 1] - vy
-        rng = np.sqrt(ux * ux + uy * uy)
-        ux /= rng
-        uy /= rng
-        perp = abs(wx * uy - wy * ux)
+        rng, _, _, along, perp = _ray_past_centre(pts[j, 0], pts[j, 1], cx, cy, vx, vy)
         if perp >= r - 2.0 * th:
             continue
-        hit = wx * ux + wy * uy - np.sqrt(r * r - perp * perp)
+        hit = along - np.sqrt(r * r - perp * perp)
         if rng > hit + 3.0 * th:
             return False
     return True
