@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .config.association import AssociationConfig
+from .end_matching import MapEnds
 from .landmarks.geometry import (
     CX, CY, KIND_ARC, KIND_LINE, NX, NY, OFFSET, RADIUS, ROW_SIZE, S_MAX, S_MIN, TX, TY,
     CENTRE, NORMAL, TANGENT, collinear_angle_tolerance, kind_code, line_point, normal_angle,
@@ -339,6 +340,8 @@ class LandmarkMap:
         self._scan_count = 0
         self._arrays: tuple[NDArray[np.int64], NDArray[np.float64]] | None = None
         self._cos_gate = np.cos(np.deg2rad(cfg.line_angle_gate_deg))
+        self.ends = MapEnds(cfg)
+        """The ends of vertical members (x–z), matched apart from the landmarks."""
 
     # -- building ----------------------------------------------------------------------
     def _add(
@@ -367,6 +370,7 @@ class LandmarkMap:
         for det, row in zip(detections.all, rows):
             self._add(det.kind, row.copy(), det.covariance, True, float(len(det.inliers)))
         self._merge_lines()
+        self.ends.initialise(detections, translation, angle)
 
     def shift(self, delta: NDArray[np.float64]) -> None:
         """Move every landmark (and candidate) by ``delta`` (2,) in L's plane axes, m."""
@@ -381,6 +385,7 @@ class LandmarkMap:
                 g[S_MIN] += along
                 g[S_MAX] += along
             item.geometry = g
+        self.ends.shift(d)
         self._arrays = None
 
     def arrays(self) -> tuple[NDArray[np.int64], NDArray[np.float64]]:

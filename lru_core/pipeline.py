@@ -286,6 +286,7 @@ class LruPipeline:
             angular_rate=pose.angular_rate,
             converged=self.filter.stats.total_accepted > 0,
             reference_from_prior=reference_from_prior,
+            position_sigma=np.sqrt(np.clip(np.diag(pose.covariance)[:3], 0.0, None)),
         )
 
     def _output_due(self, t: float) -> bool:

@@ -35,6 +35,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
 from .association import Association, LandmarkMap, transform_geometry
+from .end_matching import NO_END_ROWS
 from .config.pipeline import PipelineConfig
 from .config.preprocess import ScanBox, validate_boxes
 from .frames import matrix_to_rpy, rpy_to_matrix, wrap_angle
@@ -44,6 +45,7 @@ from .landmarks.geometry import (
     CENTRE, KIND_ARC, KIND_LINE, NORMAL, NX, NY, OFFSET, RADIUS, S_MAX, S_MIN, TANGENT, kind_of,
     segment_ends,
 )
+from .landmarks.ends import member_ends
 from .landmarks.ransac import detect_landmarks
 from .landmarks.types import LandmarkKind, LandmarkSet
 from .preprocess import BoxSet, PreprocessedScan, preprocess_scan
@@ -81,6 +83,8 @@ class ScanPrior:
     reference_from_prior: bool = False
     """If this scan becomes the reference, place it at the prior's pose instead of
     (0, 0, 0, roll, pitch, 0) (for a second scanner whose reference comes later)."""
+    position_sigma: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
+    """(3,) σ of ``position``, m (how far the map's member ends may have moved)."""
 
 
 @dataclass(frozen=True)
@@ -341,6 +345,12 @@ class ScanMatcher:
             extent_margin_m=self.cfg.association.line_extent_margin_m,
             dropped_points=pre.dropped_points,
         )
+        if self._finds_member_ends:
+            dets = replace(dets, ends=member_ends(
+                pre.points, pre.beam_index, viewpoint, self.cfg.landmarks.member_ends,
+                n_beams=pre.n_beams, max_range_m=self.cfg.preprocess.max_range_m,
+                dropped_points=pre.dropped_points,
+            ))
         timer.lap("landmarks")
         beam_dt = abs(scan.step_rad) / (2.0 * np.pi * scan.scan_rate_hz)
         map_t = map_prior = None
@@ -354,7 +364,8 @@ class ScanMatcher:
             map_prior = _pose_after(position, rpy, prior, offset)
         assoc = self._matching.associate(dets, seed_t)
         timer.lap("association")
-        fit, status, mean_beam = self._matching.fit(pre, dets, assoc, seed_t)
+        fit, status, mean_beam = self._matching.fit(
+            pre, dets, assoc, seed_t, plane_position(prior.position_sigma, self.projection))
         measurement, dropped = None, _NO_DIRS
         if fit is not None:
             measurement, dropped = self._measurement(fit, scan.t, rpy)
@@ -410,6 +421,13 @@ class ScanMatcher:
             return None
         kinds, geom = self.map.arrays()
         return kinds, transform_geometry(geom, kinds, -float(seed_t[0]), -float(seed_t[1]), 0.0)
+
+    @property
+    def _finds_member_ends(self) -> bool:
+        # Heave from the ends of vertical members: only in x–z, and only with a map to keep
+        # them in.
+        return (self.projection == "xz" and self.cfg.landmarks.member_ends.enabled
+                and not self._thesis)
 
     @property
     def _refines_shape(self) -> bool:
@@ -531,10 +549,11 @@ class Matching(Protocol):
         """Detections paired with map landmarks at the predicted pose (None: no pairing)."""
 
     def fit(
-        self, pre: PreprocessedScan, dets: LandmarkSet, assoc: Association | None, seed_t
+        self, pre: PreprocessedScan, dets: LandmarkSet, assoc: Association | None, seed_t,
+        seed_sigma=None,
     ) -> tuple[IcpResult | None, str, float | None]:
         """The fit (or None), its status and the mean beam index of its points (None: the
-        fit is stamped at the first beam)."""
+        fit is stamped at the first beam); ``seed_sigma`` (2,) is the σ of ``seed_t``."""
 
 
 class MapMatcher:
@@ -559,7 +578,8 @@ class MapMatcher:
         return assoc
 
     def fit(
-        self, pre: PreprocessedScan, dets: LandmarkSet, assoc: Association | None, seed_t
+        self, pre: PreprocessedScan, dets: LandmarkSet, assoc: Association | None, seed_t,
+        seed_sigma=None,
     ) -> tuple[IcpResult | None, str, float | None]:
         """The point-to-landmark fit, its status and the mean beam index of its points."""
         if assoc is None or not assoc.pairs:
@@ -582,14 +602,44 @@ class MapMatcher:
             else:
                 free = vertical
         sel = point_map >= 0
-        if int(np.count_nonzero(sel)) < self.cfg.icp.min_points:
+        ends = self.map.ends.match(dets, pre.points, seed_t, seed_sigma)
+        if self.projection != "xz" or _holds_height(kinds, geom):
+            # Member ends only for a map that holds no height otherwise: an end's error is
+            # the beam spacing at a grazing top, which moves slowly with the heave. Beside
+            # slab and deck lines, even only in the scans that missed those, they cost heave
+            # on the random population (seed 1: 21 → 18 and 20 runs meeting every target).
+            ends = NO_END_ROWS
+        if int(np.count_nonzero(sel)) >= self.cfg.icp.min_points:
+            ends = NO_END_ROWS
+        elif not ends.count:
             return None, "too_few_points", None
+        else:
+            # A member's end alone is a measurement of its direction; a few stray line
+            # points beside it are not.
+            sel[:] = False
+        shape = (self.map.shape_covariances() if self._map_uncertainty
+                 else np.zeros((kinds.shape[0], 3)))
+        points, index = pre.points[sel], point_map[sel]
+        if ends.count:
+            caps = kinds.shape[0] + np.arange(ends.count)
+            points, index = np.vstack([points, ends.points]), np.concatenate([index, caps])
+            kinds = np.concatenate([kinds, np.full(ends.count, KIND_LINE)])
+            geom = np.vstack([geom, ends.geometry])
+            free = None if free is None else np.concatenate([free, np.zeros(ends.count, bool)])
+            shape = np.vstack([shape, np.column_stack(
+                [np.zeros(ends.count), ends.variances, np.zeros(ends.count)])])
         fit = align_to_landmarks(
-            pre.points[sel], point_map[sel], kinds, geom, (seed_t, 0.0), self.cfg.icp,
-            self.cfg.association.line_extent_margin_m, free,
-            self.map.shape_covariances() if self._map_uncertainty else None,
+            points, index, kinds, geom, (seed_t, 0.0), self.cfg.icp,
+            self.cfg.association.line_extent_margin_m, free, shape,
         )
-        return fit, "ok", float(np.mean(pre.beam_index[sel]))
+        beams = np.concatenate([pre.beam_index[sel], ends.beams])
+        return fit, "ok", float(np.mean(beams))
+
+
+def _holds_height(kinds: NDArray[np.int64], geom: NDArray[np.float64]) -> bool:
+    """Whether an x–z map has a landmark that measures height: an arc, or a line whose
+    normal is nearer vertical than horizontal."""
+    return bool(np.any((kinds != KIND_LINE) | (np.abs(geom[:, NY]) >= np.abs(geom[:, NX]))))
 
 
 class ThesisMatcher:
@@ -621,7 +671,8 @@ class ThesisMatcher:
         return None
 
     def fit(
-        self, pre: PreprocessedScan, dets: LandmarkSet, assoc: Association | None, seed_t
+        self, pre: PreprocessedScan, dets: LandmarkSet, assoc: Association | None, seed_t,
+        seed_sigma=None,
     ) -> tuple[IcpResult | None, str, float | None]:
         """With the 7 cm rule on, a result that lands ``fixed_jump_m`` or more from the
         prediction on an axis is recomputed with only the lines (if the number of arcs differs

@@ -99,6 +99,12 @@ class AssociationConfig(StrictModel):
             "points beyond it are not matched to the line, m."
         ),
     )
+    member_end_gate_m: float = Field(
+        1.0, gt=0.0, le=5.0,
+        description="A detected member end (``landmarks.member_ends``) matches the map's end "
+        "of the same member when it lies this close along the member, m; a line seen this "
+        "far past a map end shows that end was none, and it is dropped.",
+    )
     promote_after_scans: int = Field(
         10,
         ge=1,

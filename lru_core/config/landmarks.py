@@ -260,6 +260,43 @@ class XzLineConfig(StrictModel):
     )
 
 
+class MemberEndConfig(StrictModel):
+    """Where a near-vertical member in the vertical scanner's plane truly ends: a leg's top,
+    a wall's upper edge (:mod:`lru_core.landmarks.ends`). Such an end is a height, and on a
+    jacket whose slabs hide behind a leg the only one (issue 11)."""
+
+    enabled: bool = Field(
+        True, description="Find the ends of near-vertical members in x–z and fit heave to them."
+    )
+    max_tilt_deg: float = Field(
+        12.0, ge=0.0, le=45.0,
+        description="How far from vertical a member may lean, deg.",
+    )
+    open_beams: int = Field(
+        2, ge=1, le=10,
+        description="Beams past a run's last point that must see open space (no echo in "
+        "range, or one behind the member's extension) for it to be an end.",
+    )
+    run_points: int = Field(
+        10, ge=4, le=100,
+        description="Points of a run's terminal piece, which must be straight and "
+        "near-vertical for the run's last point to be a member's end.",
+    )
+    max_step_m: float = Field(
+        0.2, gt=0.0, le=2.0,
+        description="Neighbouring points farther apart than this end a run, m.",
+    )
+    straightness_m: float = Field(
+        0.02, gt=0.0, le=0.2,
+        description="Largest RMS of a terminal piece about its line, m.",
+    )
+    continuation_m: float = Field(
+        0.05, gt=0.0, le=0.5,
+        description="An echo past the end this close to the member's extension continues "
+        "it (a gap, the next piece, what the box cut away), m.",
+    )
+
+
 class LandmarkConfig(StrictModel):
     """Settings for RANSAC line and arc detection (thesis table 4.1)."""
 
@@ -271,6 +308,9 @@ class LandmarkConfig(StrictModel):
     )
     line_merge: LineMergeConfig = Field(
         LineMergeConfig(), description="Growing and merging collinear line pieces."
+    )
+    member_ends: MemberEndConfig = Field(
+        MemberEndConfig(), description="The ends of vertical members in the x–z plane."
     )
     sampling: Literal["local", "uniform"] = Field(
         "local",

@@ -12,9 +12,13 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
+
+if TYPE_CHECKING:
+    from .ends import MemberEnd
 
 
 class LandmarkKind(str, enum.Enum):
@@ -113,6 +117,8 @@ class LandmarkSet:
     ``KIND_LINE``)."""
     geometry: NDArray[np.float64]
     """(D, 7) per landmark of ``all``: its geometry row (:mod:`.geometry`)."""
+    ends: tuple["MemberEnd", ...] = ()
+    """Where near-vertical lines truly end (x–z only, :mod:`.ends`)."""
 
     @property
     def all(self) -> tuple[Landmark, ...]:

@@ -115,8 +115,10 @@ def no_heave_run():
     primitives = [
         _pillar("a", 8.0, -2.5), _pillar("b", 9.5, 1.5), _pillar("c", 11.0, 3.5),
         _pillar("d", 10.0, -5.0),
+        # Reaching past the box (z ±15 m): a wall whose top edge the vertical scanner saw
+        # would give heave by that edge (lru_core.landmarks.ends).
         {"name": "wall", "type": "plane", "center_m": [12.5, 0.0, 0.0],
-         "normal": [1.0, 0.0, 0.0], "size_m": [20.0, 12.0]},
+         "normal": [1.0, 0.0, 0.0], "size_m": [20.0, 40.0]},
         {"name": "slab_high", "type": "box", "center_m": [9.0, 0.0, 2.5],
          "size_m": [0.25, 6.0, 0.03]},
         {"name": "slab_low", "type": "box", "center_m": [10.0, 0.0, -2.5],
