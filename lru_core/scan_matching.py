@@ -603,11 +603,13 @@ class MapMatcher:
                 free = vertical
         sel = point_map >= 0
         ends = self.map.ends.match(dets, pre.points, seed_t, seed_sigma)
-        if self.projection != "xz" or _holds_height(kinds, geom):
-            # Member ends only for a map that holds no height otherwise: an end's error is
+        recent = pre.t - self.cfg.fusion.axes.unmeasured_after_s
+        if self.projection != "xz" or _height_seen_since(self.map, recent):
+            # Member ends only while the map shows no height otherwise: an end's error is
             # the beam spacing at a grazing top, which moves slowly with the heave. Beside
             # slab and deck lines, even only in the scans that missed those, they cost heave
             # on the random population (seed 1: 21 → 18 and 20 runs meeting every target).
+            # A tube the legs hide but for a glimpse now and then does not hold heave.
             ends = NO_END_ROWS
         if int(np.count_nonzero(sel)) >= self.cfg.icp.min_points:
             ends = NO_END_ROWS
@@ -636,10 +638,16 @@ class MapMatcher:
         return fit, "ok", float(np.mean(beams))
 
 
-def _holds_height(kinds: NDArray[np.int64], geom: NDArray[np.float64]) -> bool:
-    """Whether an x–z map has a landmark that measures height: an arc, or a line whose
-    normal is nearer vertical than horizontal."""
-    return bool(np.any((kinds != KIND_LINE) | (np.abs(geom[:, NY]) >= np.abs(geom[:, NX]))))
+def _height_seen_since(landmark_map: LandmarkMap, since: float) -> bool:
+    """Whether an x–z map has a landmark that measures height (an arc, or a line whose
+    normal is nearer vertical than horizontal) that a scan matched at ``since`` or later."""
+    for lm in landmark_map.landmarks:
+        g = lm.geometry
+        if lm.kind is LandmarkKind.LINE and abs(g[NY]) < abs(g[NX]):
+            continue
+        if lm.last_seen_t >= since:  # False for nan: not matched since the map was made
+            return True
+    return False
 
 
 class ThesisMatcher:
