@@ -81,6 +81,7 @@ class AxisTracker:
         lost_sigma_m: float = math.inf,
         unobservable_axes: Iterable[PoseAxis] = (),
         heading_drift_rad_s: float = 0.0,
+        heave_drift_m_s2: float = 0.0,
     ) -> None:
         self.cfg = cfg
         self.lost_sigma_m = float(lost_sigma_m)
@@ -98,12 +99,18 @@ class AxisTracker:
         self._drift = (lever * heading_drift_rad_s,) * 2 + (0.0, 0.0, 0.0, heading_drift_rad_s)
         """Per axis, how fast an unmeasured one's floor grows (m/s, rad/s): heading and what
         it moves over the lever; heave, roll and pitch stay on gravity."""
+        self._heave_drift = float(heave_drift_m_s2)
+        """How an unmeasured heave's floor grows once no laser row has touched it, not even
+        as a combination: ½ b t², b the accelerometer-bias prior (m/s²)."""
+        self._touched = [-math.inf] * 6
+        """When an accepted laser row last had each axis in it (combinations too)."""
         self._always = _mask(self.unobservable_axes)
         self._never = _mask(self.gravity_axes)
 
     def reset_reference(self, t: float) -> None:
         """From the reference on, every axis has ``unmeasured_after_s`` to be measured."""
         self._last = [float(t)] * 6
+        self._touched = [float(t)] * 6
 
     def observe(self, m: PoseMeasurement) -> None:
         """An accepted laser measurement at ``m.t``."""
@@ -112,6 +119,10 @@ class AxisTracker:
         for a in measured_axes(m, self.cfg.measured_sigma_m, self._max_sigma_rad):
             if t > self._last[a]:
                 self._last[a] = t
+        touched = np.any(np.abs(np.asarray(m.H, dtype=np.float64)) > 1e-9, axis=0)
+        for a in np.flatnonzero(touched[:6]).tolist():
+            if t > self._touched[a]:
+                self._touched[a] = t
 
     def widen(self, covariance: NDArray[np.float64], unmeasured: frozenset[int],
               t: float) -> NDArray[np.float64]:
@@ -127,6 +138,9 @@ class AxisTracker:
         the laser measured until it stopped; an axis already unmeasured before keeps the
         bound (its σ must not drop because the other sensors died too). Yaw, x and y drift
         with the heading: their bound grows with the time since they were last measured.
+        Heave keeps its bound while a combination holds it; once no laser row has had it in
+        it at all (a leg's top the rolling plane misses for seconds), it drifts on the
+        accelerometer bias: its bound grows by ½ b t².
         Row and column are scaled together: correlations and positive definiteness stay."""
         if not unmeasured:
             return covariance
@@ -138,6 +152,10 @@ class AxisTracker:
                 continue
             age = max(float(t) - self._last[a], 0.0) if math.isfinite(self._last[a]) else 0.0
             drift = self._drift[a] * age
+            if a == PoseAxis.Z and self._heave_drift > 0.0:
+                held = max(self._last[a], self._touched[a])
+                untouched = max(float(t) - held, 0.0) if math.isfinite(held) else 0.0
+                drift = 0.5 * self._heave_drift * untouched * untouched
             floors[a] = self._floors[a] * self._floors[a] + drift * drift
         return raise_variances(covariance, floors)
 

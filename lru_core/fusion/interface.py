@@ -296,9 +296,12 @@ class StatusTracker:
         self.last_accept_t: float | None = None
         self.accepted_since_reference = 0
         self.reached_ok = False
+        gravity = tuple(gravity_axes)
         self.axes = AxisTracker(
-            cfg.axes, gravity_axes, cfg.lost_position_sigma_m, unobservable_axes,
+            cfg.axes, gravity, cfg.lost_position_sigma_m, unobservable_axes,
             heading_drift_rad_s=math.radians(cfg.initial_gyro_bias_sigma_deg_s),
+            # Without an IMU (no gravity axes) nothing integrates an accelerometer bias.
+            heave_drift_m_s2=cfg.initial_accel_bias_sigma_m_s2 if gravity else 0.0,
         )
 
     def reset_reference(self, t: float) -> None:

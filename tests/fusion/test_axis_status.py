@@ -171,6 +171,35 @@ def test_unobservable_heave_is_flagged_and_its_sigma_grows_the_other_axes_stay_o
     assert np.all(z_err < 3 * sz)
 
 
+def test_an_unmeasured_heave_keeps_its_bound_while_a_combination_holds_it_then_drifts():
+    # A leg's top 11.6 m ahead gives heave only as z − 11.6 m · pitch (pitch on gravity): z
+    # stays unmeasured at the constant bound. Once the rolling plane misses the top and no
+    # row has z in it, heave drifts on the accelerometer bias: ½ b t² since the last row.
+    from lru_core.config.axes import AxesConfig
+    from lru_core.fusion.axes import AxisTracker
+
+    cfg = AxesConfig()
+    bias = 0.05
+    tracker = AxisTracker(cfg, heave_drift_m_s2=bias)
+    tracker.reset_reference(0.0)
+    unit = np.eye(6)
+    for k in range(40):
+        m = _rows(unit[X], unit[Z] - 11.6 * unit[PITCH], sigma=0.02)
+        tracker.observe(PoseMeasurement(0.1 * k, "s", m.z, m.H, m.R))
+    cov = np.diag([1e-6, 1e-6, 1e-6, 1e-7, 1e-7, 1e-7])
+
+    def heave_sigma(t):
+        return float(np.sqrt(tracker.widen(cov, tracker.unmeasured(t), t)[Z, Z]))
+
+    assert Z in tracker.unmeasured(3.95)
+    assert heave_sigma(3.95) == pytest.approx(cfg.measured_sigma_m)
+    # The last row with z in it was at 3.9 s; x alone from then on.
+    for k in range(40, 80):
+        m = _rows(unit[X])
+        tracker.observe(PoseMeasurement(0.1 * k, "s", m.z, m.H, m.R))
+    assert heave_sigma(7.9) == pytest.approx(np.hypot(cfg.measured_sigma_m, 0.5 * bias * 16.0))
+
+
 def test_an_unmeasured_heading_and_what_it_moves_drift_but_gravity_axes_do_not():
     # One pillar: x measured, y and yaw only as one combination (y + 10 m · yaw), heave not at
     # all. Without the laser on it the heading drifts by the gyro bias: yaw's floor grows by
