@@ -345,7 +345,7 @@ class ScanMatcher:
             extent_margin_m=self.cfg.association.line_extent_margin_m,
             dropped_points=pre.dropped_points,
         )
-        if self._finds_member_ends:
+        if self._finds_member_ends and (is_reference or self._needs_member_ends(scan.t)):
             dets = replace(dets, ends=member_ends(
                 pre.points, pre.beam_index, viewpoint, self.cfg.landmarks.member_ends,
                 n_beams=pre.n_beams, max_range_m=self.cfg.preprocess.max_range_m,
@@ -428,6 +428,12 @@ class ScanMatcher:
         # them in.
         return (self.projection == "xz" and self.cfg.landmarks.member_ends.enabled
                 and not self._thesis)
+
+    def _needs_member_ends(self, t: float) -> bool:
+        # Later scans only while the fit may use them (MapMatcher.fit); the reference always,
+        # as the map keeps the ends it saw.
+        return bool(self.map.ends.ends) and not _height_seen_since(
+            self.map, t - self.cfg.fusion.axes.unmeasured_after_s)
 
     @property
     def _refines_shape(self) -> bool:

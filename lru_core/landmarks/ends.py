@@ -86,6 +86,9 @@ def member_ends(
             continue
         for piece, step in ((np.arange(first + k - 1, first - 1, -1), -1),
                             (np.arange(stop - k, stop), 1)):
+            chord = pts[piece[-1]] - pts[piece[0]]
+            if chord[1] < 0.8 * cos_tilt * float(np.hypot(*chord)):
+                continue  # cheaply: not rising toward its end, so no upper end
             end = _terminal(pts[piece], cos_tilt, cfg.straightness_m)
             if end is None:
                 continue
