@@ -309,7 +309,7 @@ def _landmark_residual(qx, qy, kind, g, extent_margin):  # pragma: no cover - co
 @numba.njit(cache=True)
 def _landmark_gn(pts, lm_index, kinds, geom, tx, ty, phi, max_iter, loss, k, max_corr,
                  extent_margin, scale, min_dt, min_dphi, floor, bias, bias_correlation,
-                 free_offset, shape_cov):  # pragma: no cover
+                 free_offset, shape_cov, bias_slope):  # pragma: no cover
     """Gauss–Newton of point-to-landmark residuals with robust weights. The covariance adds,
     per landmark, a range bias of σ = ``bias`` shared by its points (along each point's beam):
     a 200-point wall is then not reported as 14× better than a single point's σ/√n.
@@ -346,6 +346,9 @@ def _landmark_gn(pts, lm_index, kinds, geom, tx, ty, phi, max_iter, loss, k, max
     s_range = np.zeros(nk)
     s_cos = np.zeros(nk)
     s_sin = np.zeros(nk)
+    ssa = np.zeros((nk, 3))
+    ss = np.zeros(nk)
+    ext = np.zeros((nk, 6))  # per line: s, range and bearing, each (min, max)
     converged = False
     it = 0
     ee = 0.0
@@ -371,6 +374,11 @@ def _landmark_gn(pts, lm_index, kinds, geom, tx, ty, phi, max_iter, loss, k, max
         s_range[:] = 0.0
         s_cos[:] = 0.0
         s_sin[:] = 0.0
+        ssa[:, :] = 0.0
+        ss[:] = 0.0
+        for m in range(nk):
+            ext[m, 0] = ext[m, 2] = ext[m, 4] = np.inf
+            ext[m, 1] = ext[m, 3] = ext[m, 5] = -np.inf
         ee = 0.0
         e2 = 0.0
         wsum = 0.0
@@ -406,14 +414,25 @@ def _landmark_gn(pts, lm_index, kinds, geom, tx, ty, phi, max_iter, loss, k, max
                     sjf[m, p] += w * j[p]
                 sff[m] += w
                 sfe[m] += w * e
+            along = geom[m, TX] * qx + geom[m, TY] * qy if kinds[m] != KIND_ARC else 0.0
             for p in range(3):
                 g[p] += w * j[p] * e
                 sja[m, p] += w * j[p] * av
                 sjr[m, p] += w * j[p]
                 if kinds[m] != KIND_ARC:
-                    sjs[m, p] += w * j[p] * (geom[m, TX] * qx + geom[m, TY] * qy)
+                    sjs[m, p] += w * j[p] * along
+                    ssa[m, p] += w * j[p] * av * along
                 for q in range(p, 3):
                     a[p, q] += w * j[p] * j[q]
+            if kinds[m] != KIND_ARC and rr > 0.0:
+                ss[m] += w * along
+                bearing = np.arctan2(ry, rx)
+                ext[m, 0] = min(ext[m, 0], along)
+                ext[m, 1] = max(ext[m, 1], along)
+                ext[m, 2] = min(ext[m, 2], rr)
+                ext[m, 3] = max(ext[m, 3], rr)
+                ext[m, 4] = min(ext[m, 4], bearing)
+                ext[m, 5] = max(ext[m, 5], bearing)
             ee += w * e * e
             e2 += e * e
             wsum += w
@@ -481,6 +500,26 @@ def _landmark_gn(pts, lm_index, kinds, geom, tx, ty, phi, max_iter, loss, k, max
                 for p in range(3):
                     for q in range(3):
                         sb[p, q] += corr * (sja[m, p] * sja[o, q] + sja[o, p] * sja[m, q])
+        # Within a line the bias varies too, smoothly: its slope along the line turns the
+        # line (a 9.5 m wall seen in three pieces at 14.5 m turned 0.1–0.15°, far beyond
+        # the fit's yaw σ). The LS slope of a bias with that exponential correlation over
+        # an extent D (range, scale × bearing) has variance b²/ℓ² · f(D/ℓ), f(a) ≈
+        # 2.4 / (a (1 + a²/10)) (2.4/a short, 24/a³ long; exact to ~50 % between); per
+        # metre along the line that is times (D / L)², L the line's length.
+        for m in range(nk):
+            if not bias_slope or kinds[m] == KIND_ARC or free_offset[m] or sw[m] <= 0.0:
+                continue
+            length = ext[m, 1] - ext[m, 0]
+            if length <= 0.0:
+                continue
+            d = np.sqrt((ext[m, 3] - ext[m, 2]) ** 2 + (scale * (ext[m, 5] - ext[m, 4])) ** 2)
+            a_ = d / bias_correlation
+            var_slope = 2.4 * d / (bias_correlation * length * length * (1.0 + a_ * a_ / 10.0))
+            sbar = ss[m] / sw[m]
+            for p in range(3):
+                sp = ssa[m, p] - sbar * sja[m, p]
+                for q in range(3):
+                    sb[p, q] += var_slope * sp * (ssa[m, q] - sbar * sja[m, q])
     sb *= b2
     # Each map landmark's own error, independent between landmarks.
     for m in range(nk):
@@ -546,6 +585,7 @@ def align_to_landmarks(
     extent_margin_m: float = 0.5,
     free_offset: ArrayLike | None = None,
     shape_covariance: ArrayLike | None = None,
+    bias_slope: bool = False,
 ) -> IcpResult:
     """Fit ``points`` (N, 2) to their landmarks: point i belongs to landmark
     ``landmark_index[i]``, whose kind (``KIND_ARC``/``KIND_LINE``) and geometry row are
@@ -553,7 +593,8 @@ def align_to_landmarks(
     ``free_offset`` (K,) bool count by their direction only (their offset is a free
     parameter; their ``landmark_residuals`` are nan). ``shape_covariance`` (K, 3) is each
     map landmark's own uncertainty (:meth:`lru_core.association.LandmarkMap.shape_covariances`;
-    None: exact), which adds to the fit's covariance."""
+    None: exact), which adds to the fit's covariance. With ``bias_slope`` the covariance also
+    counts the slope of each line's range bias along it (``icp.line_bias_slope``)."""
     cfg = cfg if cfg is not None else IcpConfig()
     pts = np.ascontiguousarray(points, dtype=np.float64)
     idx = np.ascontiguousarray(landmark_index, dtype=np.int64)
@@ -581,7 +622,7 @@ def align_to_landmarks(
         _LOSS[cfg.robust_loss], cfg.robust_scale_m, cfg.max_correspondence_m, extent_margin_m,
         cfg.observability_length_m, cfg.min_update_m, np.deg2rad(cfg.min_update_deg),
         cfg.noise_floor_m, cfg.landmark_bias_sigma_m, cfg.landmark_bias_correlation_m, free,
-        shape_cov,
+        shape_cov, bool(bias_slope),
     )
     return IcpResult(
         angle=float(phi),

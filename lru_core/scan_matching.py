@@ -572,6 +572,8 @@ class MapMatcher:
         self.map = landmark_map
         mode = cfg.icp.map_landmark_uncertainty
         self._map_uncertainty = mode == "both" or mode == projection
+        slope = cfg.icp.line_bias_slope
+        self._bias_slope = slope == "both" or slope == projection
 
     def set_reference(self, pre: PreprocessedScan, dets: LandmarkSet, seed_t) -> None:
         """Nothing beyond the map, which the :class:`ScanMatcher` initialises."""
@@ -638,7 +640,7 @@ class MapMatcher:
                 [np.zeros(ends.count), ends.variances, np.zeros(ends.count)])])
         fit = align_to_landmarks(
             points, index, kinds, geom, (seed_t, 0.0), self.cfg.icp,
-            self.cfg.association.line_extent_margin_m, free, shape,
+            self.cfg.association.line_extent_margin_m, free, shape, self._bias_slope,
         )
         beams = np.concatenate([pre.beam_index[sel], ends.beams])
         return fit, "ok", float(np.mean(beams))

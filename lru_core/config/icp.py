@@ -88,6 +88,17 @@ class IcpConfig(StrictModel):
             "1.42 -> 1.70 cm) (README, issue 11)."
         ),
     )
+    line_bias_slope: Literal["none", "xz", "both"] = Field(
+        "xz",
+        description=(
+            "Which scanners' fits count the slope of the range bias along each line "
+            "(landmark_bias_sigma_m varying over landmark_bias_correlation_m turns a line) "
+            "in their covariance: 'xz' the vertical scanner, 'both', or 'none'. In x–z it "
+            "brings the worst pitch p95 of seed 1's population from 0.26° to 0.09°. 'both' "
+            "also broke seed 2's platform 3 sea 1 (surge p95 2 cm -> 80 cm), not yet "
+            "understood (README, issue 11)."
+        ),
+    )
     xz_vertical_lines: Literal["ignore", "direction", "full"] = Field(
         "ignore",
         description=(

@@ -261,3 +261,44 @@ def test_a_short_map_line_s_own_angle_uncertainty_is_in_the_fit_covariance():
         assert 0.8 < ratio < 1.25, (v, ratio)
     with pytest.raises(IcpError):
         align_to_landmarks(pts, labels, kinds, geom, None, cfg, shape_covariance=np.zeros(3))
+
+
+def _line_row(normal, offset, along_min, along_max):
+    n = np.asarray(normal, dtype=float) / np.linalg.norm(normal)
+    return np.array([n[0], n[1], offset, n[1], -n[0], along_min, along_max])
+
+
+def test_a_range_bias_that_varies_along_a_wall_turns_it_and_the_slope_term_says_so():
+    # A 9 m wall 14 m ahead and a 4 m side wall, the scanner's systematic error smooth over
+    # (range, bearing × observability_length_m) with the configured correlation: within the
+    # 9 m wall it varies, and the fit's heading follows its slope along the wall. One shared
+    # bias per landmark does not turn a line; the slope term's angle σ matches the scatter.
+    cfg = IcpConfig()
+    s = np.linspace(-4.5, 4.5, 120)
+    front = np.column_stack([np.full_like(s, 14.0), s])
+    side = np.column_stack([10.0 + np.linspace(0.0, 4.0, 50), np.full(50, 6.0)])
+    pts = np.vstack([front, side])
+    labels = np.repeat([0, 1], [120, 50])
+    kinds = np.full(2, KIND_LINE)
+    geom = np.stack([_line_row([1, 0], 14.0, -4.5, 4.5), _line_row([0, 1], 6.0, -14.0, -10.0)])
+    r = np.linalg.norm(pts, axis=1)
+    bearing = np.arctan2(pts[:, 1], pts[:, 0])
+    dist = np.hypot(r[:, None] - r[None, :],
+                    cfg.observability_length_m * (bearing[:, None] - bearing[None, :]))
+    sigma = cfg.landmark_bias_sigma_m
+    chol = np.linalg.cholesky(sigma**2 * np.exp(-dist / cfg.landmark_bias_correlation_m)
+                              + 1e-12 * np.eye(len(pts)))
+    rays = pts / r[:, None]
+    rng = np.random.default_rng(5)
+    angles = []
+    for _ in range(300):
+        moved = pts + (chol @ rng.standard_normal(len(pts)))[:, None] * rays
+        angles.append(align_to_landmarks(moved, labels, kinds, geom, None, cfg).angle)
+    empirical = np.std(angles)
+
+    def predicted(slope):
+        res = align_to_landmarks(pts, labels, kinds, geom, None, cfg, bias_slope=slope)
+        return np.sqrt(res.bias_covariance[2, 2])
+
+    assert empirical > 2.0 * predicted(False)
+    assert 0.6 < empirical / predicted(True) < 1.6
