@@ -358,6 +358,9 @@ def _landmark_gn(pts, lm_index, kinds, geom, tx, ty, phi, max_iter, loss, k, max
     sig2 = floor * floor
     b2 = bias * bias
     for it in range(max_iter + 1):
+        # The pass whose sums the covariance is made of (the loop breaks after it).
+        final = converged or it == max_iter
+        slope_sums = bias_slope and final
         c = np.cos(phi)
         s = np.sin(phi)
         a[:, :] = 0.0
@@ -421,10 +424,11 @@ def _landmark_gn(pts, lm_index, kinds, geom, tx, ty, phi, max_iter, loss, k, max
                 sjr[m, p] += w * j[p]
                 if kinds[m] != KIND_ARC:
                     sjs[m, p] += w * j[p] * along
-                    ssa[m, p] += w * j[p] * av * along
+                    if slope_sums:
+                        ssa[m, p] += w * j[p] * av * along
                 for q in range(p, 3):
                     a[p, q] += w * j[p] * j[q]
-            if kinds[m] != KIND_ARC and rr > 0.0:
+            if slope_sums and kinds[m] != KIND_ARC and rr > 0.0:
                 ss[m] += w * along
                 bearing = np.arctan2(ry, rx)
                 ext[m, 0] = min(ext[m, 0], along)
@@ -455,7 +459,7 @@ def _landmark_gn(pts, lm_index, kinds, geom, tx, ty, phi, max_iter, loss, k, max
                     g_red[p] -= sjf[m, p] * sfe[m] / sff[m]
                     for q in range(3):
                         a_red[p, q] -= sjf[m, p] * sjf[m, q] / sff[m]
-        if it == max_iter or converged:
+        if final:
             break
         # Solve in coordinates where φ is in metres; drop null directions.
         sv = np.array([1.0, 1.0, 1.0 / scale])
