@@ -430,8 +430,12 @@ class ScanMatcher:
                 and not self._thesis)
 
     def _needs_member_ends(self, t: float) -> bool:
-        # Later scans only while the fit may use them (MapMatcher.fit); the reference always,
-        # as the map keeps the ends it saw.
+        # After the reference (whose ends the map keeps), only while the map has shown no
+        # height for unmeasured_after_s: an end's error is the beam spacing at a grazing
+        # top, which moves slowly with the heave. Beside slab and deck lines, even only in
+        # the scans that missed those, they cost heave on the random population (seed 1:
+        # 21 → 18 and 20 runs meeting every target). A tube the legs hide but for a glimpse
+        # now and then does not hold heave.
         return bool(self.map.ends.ends) and not _height_seen_since(
             self.map, t - self.cfg.fusion.axes.unmeasured_after_s)
 
@@ -556,7 +560,7 @@ class Matching(Protocol):
 
     def fit(
         self, pre: PreprocessedScan, dets: LandmarkSet, assoc: Association | None, seed_t,
-        seed_sigma=None,
+        seed_sigma: NDArray[np.float64] | None = None,
     ) -> tuple[IcpResult | None, str, float | None]:
         """The fit (or None), its status and the mean beam index of its points (None: the
         fit is stamped at the first beam); ``seed_sigma`` (2,) is the σ of ``seed_t``."""
@@ -587,7 +591,7 @@ class MapMatcher:
 
     def fit(
         self, pre: PreprocessedScan, dets: LandmarkSet, assoc: Association | None, seed_t,
-        seed_sigma=None,
+        seed_sigma: NDArray[np.float64] | None = None,
     ) -> tuple[IcpResult | None, str, float | None]:
         """The point-to-landmark fit, its status and the mean beam index of its points."""
         if assoc is None or not assoc.pairs:
@@ -610,15 +614,9 @@ class MapMatcher:
             else:
                 free = vertical
         sel = point_map >= 0
+        # The scan carries member ends only where the map shows no height otherwise
+        # (ScanMatcher._needs_member_ends), and they count only where no line holds the fit.
         ends = self.map.ends.match(dets, pre.points, seed_t, seed_sigma)
-        recent = pre.t - self.cfg.fusion.axes.unmeasured_after_s
-        if self.projection != "xz" or _height_seen_since(self.map, recent):
-            # Member ends only while the map shows no height otherwise: an end's error is
-            # the beam spacing at a grazing top, which moves slowly with the heave. Beside
-            # slab and deck lines, even only in the scans that missed those, they cost heave
-            # on the random population (seed 1: 21 → 18 and 20 runs meeting every target).
-            # A tube the legs hide but for a glimpse now and then does not hold heave.
-            ends = NO_END_ROWS
         if int(np.count_nonzero(sel)) >= self.cfg.icp.min_points:
             ends = NO_END_ROWS
         elif not ends.count:
@@ -688,7 +686,7 @@ class ThesisMatcher:
 
     def fit(
         self, pre: PreprocessedScan, dets: LandmarkSet, assoc: Association | None, seed_t,
-        seed_sigma=None,
+        seed_sigma: NDArray[np.float64] | None = None,
     ) -> tuple[IcpResult | None, str, float | None]:
         """With the 7 cm rule on, a result that lands ``fixed_jump_m`` or more from the
         prediction on an axis is recomputed with only the lines (if the number of arcs differs
