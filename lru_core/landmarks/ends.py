@@ -4,12 +4,13 @@ ends of vertical members").
 A leg, a wall or a box face cut by the x–z plane is a near-vertical line. Where it is seen
 in full, its x says little (the plane cuts a round leg at a chord that moves with sway and
 heading, so the fit ignores those lines, ``icp.xz_vertical_lines``), but where it truly ends
-its top or bottom is a height, and on a jacket whose slabs hide behind a leg it is the only
-one there is.
+its top is a height, and on a jacket whose slabs hide behind a leg it is the only one there
+is (its foot is not: below it is sea, see :func:`_terminal`).
 
-The scan's points are cut into runs, beam by beam, where neighbours jump apart; a run's last
-``run_points`` points are its terminal piece. Where that piece is straight and near-vertical,
-the run's last point is a true end when the beams just past it see no continuation: no echo
+The scan's points are cut into runs, beam by beam, where neighbours jump apart; the
+``run_points`` points at either end of a run are a terminal piece. Where that piece is
+straight, near-vertical and rising toward the run's end, the run's extreme point is a true
+end when the beams just past it see no continuation: no echo
 although the member would lie well within range, or an echo *behind* where the member's
 extension would be. An echo on the extension (a gap, the next piece, or what the box cut
 away) continues it, and one in front hides it: neither is an end. Runs, not RANSAC lines: a
