@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..config.landmarks import MemberEndConfig
+from .fit import _line_tls
 
 
 @dataclass(frozen=True)
@@ -90,7 +91,7 @@ def member_ends(
             chord = pts[piece[-1]] - pts[piece[0]]
             if chord[1] < 0.8 * cos_tilt * float(np.hypot(*chord)):
                 continue  # cheaply: not rising toward its end, so no upper end
-            end = _terminal(pts[piece], cos_tilt, cfg.straightness_m)
+            end = _terminal(pts, piece, cos_tilt, cfg.straightness_m)
             if end is None:
                 continue
             outward, rms = end
@@ -117,33 +118,35 @@ def member_ends(
 
 
 def _terminal(
-    piece: NDArray[np.float64], cos_tilt: float, straightness_m: float
+    points: NDArray[np.float64], piece: NDArray[np.int64], cos_tilt: float,
+    straightness_m: float,
 ) -> tuple[NDArray[np.float64], float] | None:
-    """A run's terminal piece (end last) → (its direction pointing past the end, the RMS of
-    its points about that line), or None unless it is straight, near-vertical and points
-    up, over the whole piece and over its last half.
+    """A run's terminal piece (``points[piece]``, end last) → (its direction pointing past
+    the end, the RMS of its points about that line), or None unless it is straight,
+    near-vertical and points up, over the whole piece and over its last half.
 
     Up only: below a member's lowest point there is sea, which returns nothing, and the
     waterline moves with the waves, not with the vessel. Its last half too: where a rolled
     plane leaves a round leg sideways, the cut turns away within the last few beams, a
     false end that a straight piece's direction alone would pass."""
-    direction, rms = _principal(piece)
+    direction, rms = _direction(points, piece)
     if rms > straightness_m or direction[1] < cos_tilt:
         return None
-    if _principal(piece[piece.shape[0] // 2:])[0][1] < cos_tilt:
+    if _direction(points, piece[piece.shape[0] // 2:])[0][1] < cos_tilt:
         return None
     return direction, rms
 
 
-def _principal(piece: NDArray[np.float64]) -> tuple[NDArray[np.float64], float]:
-    """The principal direction of ``piece`` (oriented first point → last) and the RMS of
-    its points about that line."""
-    rel = piece - piece.mean(axis=0)
-    _, vectors = np.linalg.eigh(rel.T @ rel)
-    direction = vectors[:, 1]
-    if float((piece[-1] - piece[0]) @ direction) < 0.0:
+def _direction(
+    points: NDArray[np.float64], piece: NDArray[np.int64]
+) -> tuple[NDArray[np.float64], float]:
+    """The total-least-squares direction of ``points[piece]`` (oriented first point → last)
+    and the RMS of its points about that line."""
+    nx, ny, _, _, _, _, rms, _, _ = _line_tls(points, piece, 0.0)
+    direction = np.array([ny, -nx])
+    if float((points[piece[-1]] - points[piece[0]]) @ direction) < 0.0:
         direction = -direction
-    return direction, float(np.sqrt(np.mean(np.square(rel @ vectors[:, 0]))))
+    return direction, float(rms)
 
 
 def _past_end(
