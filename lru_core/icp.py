@@ -377,11 +377,12 @@ def _landmark_gn(pts, lm_index, kinds, geom, tx, ty, phi, max_iter, loss, k, max
         s_range[:] = 0.0
         s_cos[:] = 0.0
         s_sin[:] = 0.0
-        ssa[:, :] = 0.0
-        ss[:] = 0.0
-        for m in range(nk):
-            ext[m, 0] = ext[m, 2] = ext[m, 4] = np.inf
-            ext[m, 1] = ext[m, 3] = ext[m, 5] = -np.inf
+        if slope_sums:
+            ssa[:, :] = 0.0
+            ss[:] = 0.0
+            for m in range(nk):
+                ext[m, 0] = ext[m, 2] = ext[m, 4] = np.inf
+                ext[m, 1] = ext[m, 3] = ext[m, 5] = -np.inf
         ee = 0.0
         e2 = 0.0
         wsum = 0.0
