@@ -153,7 +153,7 @@ class AxisTracker:
             age = max(float(t) - self._last[a], 0.0) if math.isfinite(self._last[a]) else 0.0
             drift = self._drift[a] * age
             if a == PoseAxis.Z and self._heave_drift > 0.0:
-                held = max(self._last[a], self._touched[a])
+                held = self._touched[a]  # a measured axis is touched too
                 untouched = max(float(t) - held, 0.0) if math.isfinite(held) else 0.0
                 drift = 0.5 * self._heave_drift * untouched * untouched
             floors[a] = self._floors[a] * self._floors[a] + drift * drift
