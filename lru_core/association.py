@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .config.association import AssociationConfig
+from .config.landmarks import LineMergeConfig
 from .end_matching import MapEnds
 from .landmarks.geometry import (
     CX, CY, KIND_ARC, KIND_LINE, NX, NY, OFFSET, RADIUS, ROW_SIZE, S_MAX, S_MIN, TX, TY,
@@ -330,10 +331,15 @@ line detection within it of several map lines spans them."""
 
 
 class LandmarkMap:
-    """The per-scanner landmark map in L and its association logic."""
+    """The per-scanner landmark map in L and its association logic.
 
-    def __init__(self, cfg: AssociationConfig) -> None:
+    ``line_merge`` holds the tolerances by which two map lines are one physical line (the
+    same ones detection merges with when ``landmarks.line_merge.in_detection``)."""
+
+    def __init__(self, cfg: AssociationConfig,
+                 line_merge: LineMergeConfig | None = None) -> None:
         self.cfg = cfg
+        self.line_merge = line_merge or LineMergeConfig()
         self.landmarks: list[MapLandmark] = []
         self._candidates: list[_Candidate] = []
         self._next_id = 0
@@ -719,7 +725,7 @@ class LandmarkMap:
             self._arrays = None
 
     def _merge_lines(self) -> None:
-        """Map lines that are one physical line (``line_merge_*``) become one, fitted over
+        """Map lines that are one physical line (``landmarks.line_merge``) become one, fitted over
         the moments of both lines' points (each line stands for its point count spread
         evenly over its extent); it keeps the older id."""
         merged = True
@@ -741,7 +747,7 @@ class LandmarkMap:
         one physical line: their normals differ by more than their own angle uncertainty
         allows, an end of either lies off the joint line, or the gap between them is too
         long."""
-        cfg = self.cfg
+        merge = self.line_merge
         ga, gb = la.geometry, lb.geometry
         # Two walls of a room meeting at 1.4°, each well measured, are two lines however
         # close their offsets: the angle tolerance is statistical, floored and capped.
@@ -752,12 +758,12 @@ class LandmarkMap:
         # angle error times the lever along the wall (12.95 vs 13.04 m for two pieces 25 m
         # along a wall, tilted ±0.1°); the ends-on-the-joint-line test below decides.
         sb = sorted(float(ga[TANGENT] @ e) for e in segment_ends(gb))
-        if max(sb[0], ga[S_MIN]) - min(sb[1], ga[S_MAX]) > cfg.line_merge_gap_m:
+        if max(sb[0], ga[S_MIN]) - min(sb[1], ga[S_MAX]) > merge.gap_m:
             return None
         joint = _joint_line(la, lb)
         n, d = joint[NORMAL], joint[OFFSET]
         ends = [e for g in (ga, gb) for e in segment_ends(g)]
-        if max(abs(float(n @ e) - d) for e in ends) > cfg.line_merge_offset_m:
+        if max(abs(float(n @ e) - d) for e in ends) > merge.end_offset_m:
             return None
         # The joint line must also run along each piece: two parallel, well-measured pieces
         # 5 cm apart would otherwise be bridged by a line tilted between them.
@@ -768,12 +774,12 @@ class LandmarkMap:
         return joint
 
     def _angle_tolerance(self, variance: float) -> float:
-        """``line_merge_angle_sigmas`` σ of an angle with ``variance`` (rad²), floored and
-        capped by ``line_merge_angle_floor_deg`` and ``line_merge_angle_deg``, rad."""
-        cfg = self.cfg
-        return collinear_angle_tolerance(variance, sigmas=cfg.line_merge_angle_sigmas,
-                                         floor_deg=cfg.line_merge_angle_floor_deg,
-                                         cap_deg=cfg.line_merge_angle_deg)
+        """``angle_sigmas`` σ of an angle with ``variance`` (rad²), floored and capped by
+        ``angle_floor_deg`` and ``angle_deg`` (``landmarks.line_merge``), rad."""
+        merge = self.line_merge
+        return collinear_angle_tolerance(variance, sigmas=merge.angle_sigmas,
+                                         floor_deg=merge.angle_floor_deg,
+                                         cap_deg=merge.angle_deg)
 
     def _replace_by_join(self, a: int, b: int, joint: NDArray[np.float64]) -> None:
         la, lb = self.landmarks[a], self.landmarks[b]

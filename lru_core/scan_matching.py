@@ -307,7 +307,7 @@ class ScanMatcher:
 
     def reset(self) -> None:
         """Forget the reference and the map."""
-        self.map = LandmarkMap(self.cfg.association)
+        self.map = LandmarkMap(self.cfg.association, self.cfg.landmarks.line_merge)
         self.reference_t: float | None = None
         self._unmatched_since: float | None = None
         self._matching: Matching = (

@@ -1,7 +1,7 @@
 """The laser yaw's scatter on a wall behind posts, with line merging on and off (issue 11).
 
 Settings: the default (collinear map lines merged; detection keeps RANSAC's pieces), merging in
-detection too (`landmarks.line_merge.enabled`), and no merging at all with 3 or 10 line
+detection too (`landmarks.line_merge.in_detection`), and no merging at all with 3 or 10 line
 searches.
 
 A 20 m wall at 13 m behind eleven thin posts and two legs returns in ~10 pieces. A static body,
@@ -21,6 +21,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from lru_core.config.landmarks import LineMergeConfig  # noqa: E402
 from lru_core.config.pipeline import PipelineConfig  # noqa: E402
 from lru_core.landmarks.types import LandmarkKind  # noqa: E402
 from lru_core.scan_matching import ScanMatcher, ScanPrior  # noqa: E402
@@ -57,17 +58,15 @@ def main() -> int:
     base = PipelineConfig()
     lm = base.landmarks
     # Pieces: no merging in detection, and (a 1e-6° angle tolerance) none in the map.
-    pieces = base.model_copy(update={"association": base.association.model_copy(
-        update={"line_merge_angle_deg": 1e-6})})
-    no_merge = lm.line_merge.model_copy(update={"enabled": False})
-    detection_merge = lm.line_merge.model_copy(update={"enabled": True})
+    no_merge = LineMergeConfig(angle_deg=1e-6)
+    detection_merge = LineMergeConfig(in_detection=True)
     settings = {
         "map merging (default)": base,
         "detection and map merging": base.model_copy(update={"landmarks": lm.model_copy(
             update={"line_merge": detection_merge})}),
-        "pieces, line.max_count 3": pieces.model_copy(update={"landmarks": lm.model_copy(
+        "pieces, line.max_count 3": base.model_copy(update={"landmarks": lm.model_copy(
             update={"line_merge": no_merge})}),
-        "pieces, line.max_count 10": pieces.model_copy(update={"landmarks": lm.model_copy(
+        "pieces, line.max_count 10": base.model_copy(update={"landmarks": lm.model_copy(
             update={"line_merge": no_merge,
                     "line": lm.line.model_copy(update={"max_count": 10})})}),
     }

@@ -53,38 +53,6 @@ class AssociationConfig(StrictModel):
             "the view, a pillar does not."
         ),
     )
-    line_merge_angle_deg: float = Field(
-        2.0,
-        gt=0.0,
-        le=30.0,
-        description=(
-            "Largest difference of two map lines' normals to merge them, deg (a cap on the "
-            "statistical tolerance below). Lines that also pass it, whose ends all lie within "
-            "line_merge_offset_m of the line fitted over both and whose extents are at most "
-            "line_merge_gap_m apart, are one physical line and are merged (their points' "
-            "moments added)."
-        ),
-    )
-    line_merge_angle_sigmas: float = Field(
-        3.0,
-        gt=0.0,
-        description=(
-            "Two map lines' normals must also agree within this many standard deviations of "
-            "their angle difference (from each line's covariance), but never tighter than "
-            "line_merge_angle_floor_deg: two well-measured walls meeting at 1.4° stay two."
-        ),
-    )
-    line_merge_angle_floor_deg: float = Field(
-        0.3, gt=0.0, description="Smallest angle tolerance of a map-line merge, deg."
-    )
-    line_merge_offset_m: float = Field(
-        0.03,
-        gt=0.0,
-        description="Largest distance of any end of two map lines from their joint line, m.",
-    )
-    line_merge_gap_m: float = Field(
-        4.0, ge=0.0, description="Max gap along the line between two map lines to merge, m."
-    )
     line_angle_gate_deg: float = Field(
         5.0, gt=0.0, le=90.0, description="Max difference of line normal angles, deg."
     )

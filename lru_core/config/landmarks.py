@@ -49,17 +49,19 @@ class LineRansacConfig(StrictModel):
 
 
 class LineMergeConfig(StrictModel):
-    """One physical line is one landmark (:mod:`lru_core.landmarks.merge`): detected lines
-    grow over the free collinear pieces of their wall, and collinear lines are merged and
-    refit over the union of their points."""
+    """One physical line is one landmark. Map lines that are collinear by their own
+    uncertainty are always merged (:meth:`lru_core.association.LandmarkMap.update`); with
+    ``in_detection``, detected lines also grow over the free collinear pieces of their wall
+    and are merged before matching (:mod:`lru_core.landmarks.merge`). One set of tolerances
+    serves both."""
 
-    enabled: bool = Field(
+    in_detection: bool = Field(
         False,
         description=(
-            "Grow and merge collinear line pieces in detection. Off by default: on, every "
-            "case is still met, but the population's accuracy is mixed (better medians on one "
-            "seed, worse on another, the same worst runs), the sled cases' p95 rises, and the "
-            "laser update takes twice as long; see the README (Map maintenance)."
+            "Also grow and merge collinear line pieces in detection. Off by default: on, "
+            "every case is still met, but the population's accuracy is mixed (better medians "
+            "on one seed, worse on another, the same worst runs), the sled cases' p95 rises, "
+            "and the laser update takes twice as long; see the README (Map maintenance)."
         ),
     )
     angle_deg: float = Field(
@@ -67,43 +69,50 @@ class LineMergeConfig(StrictModel):
         gt=0.0,
         le=30.0,
         description=(
-            "Largest difference of two pieces' normals to merge them, deg (a cap on the "
+            "Largest difference of two lines' normals to merge them, deg (a cap on the "
             "statistical tolerance below). Pieces of ~30 points have σ ≈ 0.5° each; the "
-            "joint fit's RMS and offset_m decide the rest."
+            "offsets and the joint fit decide the rest."
         ),
     )
     angle_sigmas: float = Field(
         3.0,
         gt=0.0,
         description=(
-            "Two pieces' normals must also agree within this many standard deviations of "
-            "their angle difference (from each piece's residuals and length), but never "
-            "tighter than angle_floor_deg: dense pieces of two walls meeting at 1.4° stay "
-            "two lines."
+            "Two lines' normals must also agree within this many standard deviations of "
+            "their angle difference (from each line's covariance, or a piece's residuals and "
+            "length), but never tighter than angle_floor_deg: two well-measured walls meeting "
+            "at 1.4° stay two lines."
         ),
     )
     angle_floor_deg: float = Field(
         0.3, gt=0.0, description="Smallest angle tolerance of a merge, deg."
     )
-    offset_m: float = Field(
-        0.02,
-        gt=0.0,
-        description="Largest mean distance of a piece's points from the joint line, m.",
-    )
     gap_m: float = Field(
         4.0,
         ge=0.0,
         description=(
-            "Largest gap along the line between two pieces (or a line and a free piece it "
+            "Largest gap along the line between two lines (or a line and a free piece it "
             "grows over), m: a 1 m leg 4 m in front of a wall casts a ~3 m shadow on it."
+        ),
+    )
+    end_offset_m: float = Field(
+        0.03,
+        gt=0.0,
+        description="Largest distance of any end of two map lines from their joint line, m.",
+    )
+    piece_offset_m: float = Field(
+        0.02,
+        gt=0.0,
+        description=(
+            "In detection: largest mean distance of a piece's points from the joint line, m."
         ),
     )
     min_piece_points: int = Field(
         8,
         ge=2,
         description=(
-            "A free run must have this many points on the line to be taken into it (a "
-            "pillar or post crossing the line leaves only one or two)."
+            "In detection: a free run must have this many points on the line to be taken into "
+            "it (a pillar or post crossing the line leaves only one or two)."
         ),
     )
 
@@ -307,7 +316,8 @@ class LandmarkConfig(StrictModel):
         XzLineConfig(), description="Line settings of the vertical scanner's x–z plane."
     )
     line_merge: LineMergeConfig = Field(
-        LineMergeConfig(), description="Growing and merging collinear line pieces."
+        LineMergeConfig(),
+        description="Merging collinear lines: in the map always, in detection if asked.",
     )
     member_ends: MemberEndConfig = Field(
         MemberEndConfig(), description="The ends of vertical members in the x–z plane."

@@ -11,7 +11,7 @@ every scan and the laser yaw gets that scatter as noise. So after the line searc
    the union. This finds the pieces the ``max_count`` searches never got to.
 2. **Merge.** Two lines whose normals agree within ``angle_sigmas`` of their own angle
    uncertainty (at least ``angle_floor_deg``, at most ``angle_deg``), whose pieces sit within
-   ``offset_m`` of the line fitted over both, and whose extents are at most ``gap_m`` apart
+   ``piece_offset_m`` of the line fitted over both, and whose extents are at most ``gap_m`` apart
    along it, become one line, refit over the union of their points (total least squares),
    if that fit's RMS still passes ``max_rms_m``.
 
@@ -114,7 +114,7 @@ def _mergeable(a: NDArray[np.int64], b: NDArray[np.int64], pts: NDArray[np.float
     if rms > cfg.line.max_rms_m:
         return False
     # Each piece as a whole must sit on the joint line, not just its points within th.
-    if max(abs(float(np.mean(pts[g] @ n)) - d) for g in (a, b)) > mcfg.offset_m:
+    if max(abs(float(np.mean(pts[g] @ n)) - d) for g in (a, b)) > mcfg.piece_offset_m:
         return False
     t = np.array([n[1], -n[0]])
     sa, sb = pts[a] @ t, pts[b] @ t
@@ -129,7 +129,7 @@ def merge_lines(
     """Grow every line group over its free collinear pieces, then merge collinear groups
     (see the module doc). Returns the new groups (ascending point indices each), in the
     order of their first group; ``free`` (N,) loses the points taken."""
-    if not cfg.line_merge.enabled or not groups:
+    if not cfg.line_merge.in_detection or not groups:
         return groups
     out = [grow_line(np.sort(g), pts, beam, free, cfg) for g in groups]
     merged = True

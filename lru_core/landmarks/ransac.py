@@ -945,7 +945,7 @@ def _merged_lines(pts, beam, line_rows, labels, avail, cfg):
     """Line rows after growing and merging collinear pieces (:mod:`.merge`); ``labels`` and
     ``avail`` follow."""
     nl = line_rows.shape[0]
-    if nl == 0 or not cfg.line_merge.enabled:
+    if nl == 0 or not cfg.line_merge.in_detection:
         return line_rows
     groups = merge_lines(_inlier_lists(labels, 0, nl), pts, beam, avail, cfg)
     if len(groups) == nl and all(g.shape[0] == k for g, k in

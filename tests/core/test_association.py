@@ -6,7 +6,7 @@ import numpy as np
 
 from lru_core.association import Association, LandmarkMap, transform_geometry
 from lru_core.config.association import AssociationConfig
-from lru_core.config.landmarks import LandmarkConfig
+from lru_core.config.landmarks import LandmarkConfig, LineMergeConfig
 from lru_core.config.pipeline import PipelineConfig
 from lru_core.icp import align_to_landmarks
 from lru_core.landmarks.types import ArcLandmark, LandmarkSet, LineLandmark
@@ -20,7 +20,7 @@ CFG = PipelineConfig()
 
 
 MERGING = LandmarkConfig().model_copy(
-    update={"line_merge": LandmarkConfig().line_merge.model_copy(update={"enabled": True})})
+    update={"line_merge": LineMergeConfig(in_detection=True)})
 """The wall comes back as one detected line, as the map keeps it (merging is off by default)."""
 
 
@@ -351,7 +351,7 @@ def test_a_map_line_fitted_only_through_a_spanning_detection_counts_as_seen():
 
 
 def test_two_pieces_of_a_wall_merge_once_their_extents_grow_to_meet():
-    # Seen first with 5 m between them (beyond line_merge_gap_m 4 m), the pieces stay two
+    # Seen first with 5 m between them (beyond landmarks.line_merge.gap_m 4 m), the pieces stay two
     # map lines; later scans see more of the first piece, and once the gap is within the
     # limit they are one line.
     cfg = AssociationConfig()
@@ -375,3 +375,17 @@ def test_two_pieces_of_a_wall_merge_once_their_extents_grow_to_meet():
     assoc, _ = again.associate(longer, np.zeros(2))
     again.update(longer, assoc, np.zeros(2), 0.0, 0.04, converged=False)
     assert len(again.landmarks) == 2
+
+
+def test_the_map_merges_by_the_same_tolerances_as_detection():
+    # One group, landmarks.line_merge, decides for the map too: the two pieces 5 m apart
+    # stay two map lines with its default gap_m (4 m), and are one from the start with 6 m.
+    pieces = _line_only_set([_wall_line(13.0, -8.0, -3.0, 40),
+                             _wall_line(13.0, 2.0, 7.0, 40, 40)], 80)
+    wide = LandmarkMap(AssociationConfig(), LineMergeConfig(gap_m=6.0))
+    wide.initialise(pieces, np.zeros(2))
+    assert len(wide.landmarks) == 1
+    assert wide.landmarks[0].geometry[5:7].tolist() == [-7.0, 8.0]
+    default = LandmarkMap(AssociationConfig(), LineMergeConfig())
+    default.initialise(pieces, np.zeros(2))
+    assert len(default.landmarks) == 2

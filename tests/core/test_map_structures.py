@@ -8,7 +8,7 @@ import pytest
 
 from lru_core.association import LandmarkMap
 from lru_core.config.association import AssociationConfig
-from lru_core.config.landmarks import LandmarkConfig
+from lru_core.config.landmarks import LandmarkConfig, LineMergeConfig
 from lru_core.config.pipeline import PipelineConfig
 from lru_core.config.preprocess import PreprocessConfig
 from lru_core.landmarks import detect_landmarks
@@ -32,7 +32,7 @@ def _posts_before_a_wall() -> Scene:
 
 
 MERGING = LandmarkConfig().model_copy(
-    update={"line_merge": LandmarkConfig().line_merge.model_copy(update={"enabled": True})})
+    update={"line_merge": LineMergeConfig(in_detection=True)})
 """Merging in detection is off by default (it costs the sled cases their sway; README)."""
 
 

@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from lru_core.config.landmarks import LandmarkConfig
+from lru_core.config.landmarks import LandmarkConfig, LineMergeConfig
 from lru_core.config.preprocess import BoundingBox, PreprocessConfig
 from lru_core.landmarks import detect_arcs, detect_landmarks, detect_lines
 from lru_core.landmarks.geometry import KIND_ARC
@@ -27,7 +27,7 @@ from tests.helpers.scan_scenes import (
 
 H = default_rig().scanners["horizontal"]
 CFG = LandmarkConfig().model_copy(
-    update={"line_merge": LandmarkConfig().line_merge.model_copy(update={"enabled": True})})
+    update={"line_merge": LineMergeConfig(in_detection=True)})
 """With the detection-side merging of wall pieces on (off by default; README), which these
 scenes' walls behind pillars and crates are about."""
 STEP = np.deg2rad(1 / 6)
