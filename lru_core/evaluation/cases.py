@@ -21,7 +21,9 @@ from ..sim import scenario_path
 from ..sim.lms511 import default_systematic_seed
 from ..sources import InMemorySource
 from ..types import default_rig
-from .metrics import Coverage, ErrorReport, error_report, normalised_coverage
+from .metrics import (
+    ClaimedErrors, Coverage, ErrorReport, claimed_errors, error_report, normalised_coverage,
+)
 
 CONFIG_DIR = Path(__file__).resolve().parents[2] / "config"
 THESIS_CONFIG = CONFIG_DIR / "thesis.toml"
@@ -98,6 +100,8 @@ class CaseResult:
     """Normalised-error (|error| / σ) coverage per axis over the same outputs."""
     recoveries: int = 0
     """Recoveries the filter carried out (re-acquisitions after a lock-out, re-localisations)."""
+    claimed: ClaimedErrors | None = None
+    """Per axis, the share of outputs flagged unmeasured and the error where not."""
 
 
 def error_pattern_variants(cases: tuple[Case, ...], count: int) -> tuple[Case, ...]:
@@ -143,12 +147,15 @@ def replay_and_score(run: SimulatedRun, config: LruConfig, label: str) -> dict[s
     truth = run.truth.rereferenced(result.reference_t)
     errors = error_report(t, position, rpy, truth)
     sigma = np.sqrt(np.clip([np.diag(p.covariance) for p in result.poses], 0.0, None))
+    unmeasured = np.array([[a in p.unmeasured for a in range(6)] for p in result.poses],
+                          dtype=bool).reshape(-1, 6)
     return {
         "errors": errors,
         "laser_update_ms": 1e3 * np.asarray(result.laser_update_s),
         "real_time_factor": result.real_time_factor,
         "rejected_updates": rejected,
         "coverage": normalised_coverage(t, position, rpy, sigma, truth),
+        "claimed": claimed_errors(t, position, rpy, unmeasured, truth),
         "recoveries": len(result.events),
     }
 

@@ -129,6 +129,54 @@ class Coverage:
         )
 
 
+@dataclass(frozen=True)
+class ClaimedErrors:
+    """Per axis, how often the output flagged the axis unmeasured, and the |error| where it
+    did not: a confident wrong number is worse than "not measured" (issue 11), so a run that
+    loses heave and says so reads apart from one that is wrong while claiming it."""
+
+    flagged: dict[str, float]
+    """axis → fraction 0…1 of the outputs with the axis flagged unmeasured."""
+    p95: dict[str, float]
+    """axis → p95 of |error| over the outputs that claim the axis measured (m for x, y, z;
+    degrees for angles); nan when none do."""
+    max: dict[str, float]
+    """axis → largest such |error|, same units."""
+
+
+def claimed_errors(
+    est_t: NDArray[np.float64],
+    est_position: NDArray[np.float64],
+    est_rpy: NDArray[np.float64],
+    unmeasured: NDArray[np.bool_],
+    truth: TruthTrack,
+    warmup_s: float = 3.0,
+) -> ClaimedErrors:
+    """:class:`ClaimedErrors` over the same outputs as :func:`error_report`; ``unmeasured``
+    (N, 6) is True where an output flagged the axis (:attr:`lru_core.types.Pose.unmeasured`)."""
+    inside, keep = _scored_outputs(est_t, truth, warmup_s)
+    pos_err, rpy_err = pose_errors(est_t[inside], est_position[inside], est_rpy[inside], truth)
+    err = np.abs(np.concatenate([pos_err, np.rad2deg(rpy_err)], axis=1))[keep]
+    flags = np.asarray(unmeasured, dtype=bool)[inside][keep]
+    flagged, p95, worst = {}, {}, {}
+    for i, a in enumerate(AXES):
+        claimed = err[~flags[:, i], i]
+        flagged[a] = float(np.mean(flags[:, i])) if flags.shape[0] else float("nan")
+        p95[a] = float(np.percentile(claimed, 95)) if claimed.size else float("nan")
+        worst[a] = float(claimed.max()) if claimed.size else float("nan")
+    return ClaimedErrors(flagged=flagged, p95=p95, max=worst)
+
+
+def _scored_outputs(
+    est_t: NDArray[np.float64], truth: TruthTrack, warmup_s: float
+) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+    """The outputs inside the truth track (mask over ``est_t``) and, among those, the ones
+    after the convergence window (mask over the inside ones)."""
+    inside = (est_t >= truth.t[0]) & (est_t <= truth.t[-1])
+    t = est_t[inside]
+    return inside, t >= (t[0] if t.size else 0.0) + warmup_s
+
+
 def normalised_coverage(
     est_t: NDArray[np.float64],
     est_position: NDArray[np.float64],
@@ -140,10 +188,9 @@ def normalised_coverage(
     """Coverage of |estimate − truth| / σ over the same outputs as :func:`error_report`;
     ``est_sigma`` (N, 6) is the square root of the output covariance's diagonal (m, rad).
     A σ of 0 with a non-zero error counts as outside every bound; an infinite σ inside."""
-    inside = (est_t >= truth.t[0]) & (est_t <= truth.t[-1])
+    inside, keep = _scored_outputs(est_t, truth, warmup_s)
     est_t, est_sigma = est_t[inside], np.asarray(est_sigma, dtype=float)[inside]
     pos_err, rpy_err = pose_errors(est_t, est_position[inside], est_rpy[inside], truth)
-    keep = est_t >= est_t[0] + warmup_s
     err = np.abs(np.concatenate([pos_err, rpy_err], axis=1))[keep]
     sigma = est_sigma[keep]
     with np.errstate(divide="ignore", invalid="ignore"):

@@ -19,7 +19,9 @@ import numpy as np
 from ..config import LruConfig
 from ..sim import scenario_from_dict, simulate
 from ..sim.population import SEAS, random_platform
-from .metrics import AXES, COVERAGE_TARGETS, NORMALISED_BOUNDS, Coverage, ErrorReport
+from .metrics import (
+    AXES, COVERAGE_TARGETS, NORMALISED_BOUNDS, ClaimedErrors, Coverage, ErrorReport,
+)
 
 TRANSLATION = AXES[:3]
 ROTATION = AXES[3:]
@@ -36,6 +38,7 @@ class PopulationRun:
     run_seed: int
     errors: ErrorReport | None = field(default=None, repr=False)
     coverage: Coverage | None = field(default=None, repr=False)
+    claimed: ClaimedErrors | None = field(default=None, repr=False)
     failure: str | None = None
     """Why the run produced no score (None: scored)."""
     laser_update_ms: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
@@ -57,6 +60,14 @@ class PopulationRun:
     @property
     def convergence_s(self) -> float:
         return math.inf if self.errors is None else self.errors.convergence_time_s
+
+    def flagged(self, axis: str) -> float:
+        """Share of the outputs with ``axis`` flagged unmeasured, 0…1."""
+        return math.nan if self.claimed is None else self.claimed.flagged[axis]
+
+    def claimed_p95(self, axis: str) -> float:
+        """p95 |error| over the outputs that claim ``axis`` measured (nan: none do)."""
+        return math.inf if self.claimed is None else self.claimed.p95[axis]
 
     def within(self, bound: float, axis: str) -> float:
         return 0.0 if self.coverage is None else self.coverage.within[bound][axis]
@@ -98,7 +109,7 @@ def run_member(
     except Exception as err:  # noqa: BLE001 - one broken run is reported, the others go on
         return PopulationRun(**base, failure=f"{type(err).__name__}: {err}")
     return PopulationRun(**base, errors=scored["errors"], coverage=scored["coverage"],
-                         laser_update_ms=scored["laser_update_ms"])
+                         claimed=scored["claimed"], laser_update_ms=scored["laser_update_ms"])
 
 
 def _run_job(job: tuple[int, int, int, str, float]) -> PopulationRun:
@@ -144,6 +155,8 @@ def worst_run(runs: list[PopulationRun]) -> PopulationRun:
 
 
 def _fmt(value: float, scale: float, digits: int) -> str:
+    if math.isnan(value):
+        return "–"  # nothing to take it over: e.g. an axis no output claims measured
     return "failed" if not math.isfinite(value) else f"{scale * value:.{digits}f}"
 
 
@@ -178,20 +191,50 @@ def distribution_table(runs: list[PopulationRun]) -> str:
         f"{'never' if not math.isfinite(np.median(conv)) else f'{np.median(conv):.2f} s'}, "
         f"worst {conv_text}; {int(np.sum(conv <= TARGETS['convergence_s']))} of {len(runs)} "
         f"runs within {TARGETS['convergence_s']:g} s.",
+        "",
+        *_claimed_lines(runs),
     ]
     return "\n".join(lines)
+
+
+def _claimed_lines(runs: list[PopulationRun]) -> list[str]:
+    """What the outputs claim measured (issue 11: "heave not measured" rather than a confident
+    number): the error where an axis is not flagged, and how often heave is flagged."""
+    from .report import TARGETS
+
+    scored = [r for r in runs if r.claimed is not None]
+    if not scored:
+        return []
+
+    def worst(axis: str) -> float:
+        values = np.array([r.claimed_p95(axis) for r in scored])
+        return float(np.nanmax(values)) if np.isfinite(values).any() else math.nan
+
+    translation = " / ".join(_fmt(worst(a), 100, 2) for a in TRANSLATION)
+    rotation = " / ".join(_fmt(worst(a), 1, 3) for a in ROTATION)
+    flagged = np.array([r.flagged("z") for r in scored])
+    bound = TARGETS["translation_max_m"]
+    lost = [r for r in scored if r.p95("z") > bound]
+    said = sum(r.flagged("z") > 0.5 for r in lost)
+    return [
+        f"Where the output claims an axis measured (not flagged): worst p95 x / y / z "
+        f"{translation} cm, roll / pitch / yaw {rotation} °.",
+        f"Heave flagged unmeasured: median {100 * np.median(flagged):.1f} %, most "
+        f"{100 * flagged.max():.1f} % of a run's outputs. Of the {len(lost)} runs whose heave "
+        f"p95 exceeds {100 * bound:g} cm, {said} flag it on more than half their outputs.",
+    ]
 
 
 def runs_table(runs: list[PopulationRun]) -> str:
     """Markdown: one row per run."""
     lines = [
         "| platform | kind | sea | x / y / z p95 cm | x / y / z max cm | roll / pitch / yaw "
-        "p95 ° | conv s | worst ±2σ % | missed |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "p95 ° | conv s | worst ±2σ % | z flagged % / claimed p95 cm | missed |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in runs:
         if r.failed:
-            lines.append(f"| {r.index} | {r.kind} | {r.sea} | failed: {r.failure} | | | | | "
+            lines.append(f"| {r.index} | {r.kind} | {r.sea} | failed: {r.failure} | | | | | | "
                          "failed |")
             continue
         p95 = " / ".join(_fmt(r.p95(a), 100, 2) for a in TRANSLATION)
@@ -199,9 +242,10 @@ def runs_table(runs: list[PopulationRun]) -> str:
         ang = " / ".join(_fmt(r.p95(a), 1, 3) for a in ROTATION)
         conv = "never" if not math.isfinite(r.convergence_s) else f"{r.convergence_s:.2f}"
         worst2 = min(r.within(2.0, a) for a in AXES)
+        heave = f"{100 * r.flagged('z'):.1f} / {_fmt(r.claimed_p95('z'), 100, 2)}"
         lines.append(
             f"| {r.index} | {r.kind} | {r.sea} | {p95} | {mx} | {ang} | {conv} | "
-            f"{100 * worst2:.1f} | {', '.join(r.missed()) or '–'} |"
+            f"{100 * worst2:.1f} | {heave} | {', '.join(r.missed()) or '–'} |"
         )
     return "\n".join(lines)
 

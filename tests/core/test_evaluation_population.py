@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from lru_core.config import LruConfig
-from lru_core.evaluation.metrics import AXES, normalised_coverage
+from lru_core.evaluation.metrics import AXES, claimed_errors, error_report, normalised_coverage
 from lru_core.evaluation.population import (
     distribution_table,
     population_summary,
@@ -37,6 +37,30 @@ def test_coverage_of_gaussian_errors_matches_their_sigma():
     assert cov.within[3.0]["x"] == 1.0 and cov.within[3.0]["y"] == 0.0
 
 
+def test_claimed_errors_leave_out_the_outputs_that_flag_the_axis():
+    # Heave is right to 1 cm while measured and off by 50 cm for the last third, flagged
+    # there: the claimed error is the 1 cm, the flagged share a third; x, never flagged,
+    # keeps its whole-run figures.
+    rng = np.random.default_rng(8)
+    t = np.arange(0.0, 60.0, 0.01)
+    truth = TruthTrack(t=t, position=np.zeros((t.size, 3)), rpy=np.zeros((t.size, 3)))
+    position = rng.normal(0.0, 0.005, (t.size, 3))
+    lost = t >= 40.0
+    position[lost, 2] += 0.5
+    unmeasured = np.zeros((t.size, 6), dtype=bool)
+    unmeasured[lost, 2] = True
+    claimed = claimed_errors(t, position, np.zeros((t.size, 3)), unmeasured, truth)
+    whole = error_report(t, position, np.zeros((t.size, 3)), truth)
+    assert whole.axes["z"].p95 > 0.45
+    assert claimed.p95["z"] < 0.012 and claimed.max["z"] < 0.03
+    assert abs(claimed.flagged["z"] - 20.0 / 57.0) < 0.01
+    assert claimed.flagged["x"] == 0.0 and claimed.p95["x"] == whole.axes["x"].p95
+    # Flagged throughout: nothing is claimed, so there is no claimed error at all.
+    unmeasured[:, 2] = True
+    never = claimed_errors(t, position, np.zeros((t.size, 3)), unmeasured, truth)
+    assert never.flagged["z"] == 1.0 and math.isnan(never.p95["z"])
+
+
 def test_a_small_population_run_reports_finite_figures(tmp_path):
     runs = run_population(LruConfig(), 2, population_seed=1, duration_s=6.0, seas=1, workers=1)
     assert [(r.index, r.sea) for r in runs] == [(0, 0), (1, 0)]
@@ -49,6 +73,8 @@ def test_a_small_population_run_reports_finite_figures(tmp_path):
         assert r.within(2.0, "x") <= r.within(3.0, "x")
         assert r.coverage.n_samples == r.errors.n_samples > 50
         assert r.laser_update_ms.size > 100 and np.all(r.laser_update_ms > 0)
+        assert 0.0 <= r.flagged("z") <= 1.0
+        assert r.flagged("x") < 1.0 and r.claimed_p95("x") <= r.max("x")
     worst = worst_run(runs)
     assert worst.translation_p95 == max(r.translation_p95 for r in runs)
     table = distribution_table(runs)
@@ -63,6 +89,7 @@ def test_a_small_population_run_reports_finite_figures(tmp_path):
     assert f"platform {worst.index}" in summary and str(worst.parameters["legs"]) in summary
     assert f"--seed {worst.run_seed}" in summary
     assert len(runs_table(runs).splitlines()) == 2 + len(runs)
+    assert "Heave flagged unmeasured: median" in table
 
 
 def test_evaluate_population_command_writes_the_report_and_rerunnable_files(tmp_path, capsys):
