@@ -95,8 +95,9 @@ class IcpConfig(StrictModel):
             "(landmark_bias_sigma_m varying over landmark_bias_correlation_m turns a line) "
             "in their covariance: 'xz' the vertical scanner, 'both', or 'none'. In x–z it "
             "brings the worst pitch p95 of seed 1's population from 0.26° to 0.09°. 'both' "
-            "also broke seed 2's platform 3 sea 1 (surge p95 2 cm -> 80 cm), not yet "
-            "understood (README, issue 11)."
+            "once broke seed 2's platform 3 sea 1 (surge p95 2 cm -> 80 cm): a "
+            "re-acquisition then re-opened the velocity to 1 m/s, which it no longer does "
+            "(README, issue 11)."
         ),
     )
     xz_vertical_lines: Literal["ignore", "direction", "full"] = Field(

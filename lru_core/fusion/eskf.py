@@ -1022,15 +1022,22 @@ class Eskf(FilterBookkeeping):
         bias (and roll, pitch with their gyro and the accelerometer biases when the locked-out
         rows include roll or pitch: ``axes``), and loosen ``source``'s map anchor. Each
         re-opened state forgets its correlations; a bias gets a σ that covers its learned
-        value as well as the prior (the learned value is what is suspect)."""
+        value as well as the prior (the learned value is what is suspect).
+
+        The velocity grows only by what the accelerometer bias prior builds over the
+        monitor's window, ``b · window_s``, not back to the start-up σ: an IMU does not lose
+        the velocity in a lock-out of seconds, and re-opened to 1 m/s it took its value from
+        the next two noisy position fixes 40 ms apart (seed 2's platform 3 sea 1: 0.6 m/s,
+        then a second lock-out and 1 m of position error before the map was rebuilt)."""
         c = self.cfg
         r = c.recovery
         x = self._x
         P = self._P
         bg_prior = deg(c.initial_gyro_bias_sigma_deg_s)
+        velocity_growth = (c.initial_accel_bias_sigma_m_s2 * r.window_s) ** 2
         reopen: list[tuple[int, float]] = [
             *((int(i), r.position_sigma_m**2) for i in range(POS.start, POS.stop)),
-            *((int(i), c.initial_velocity_sigma_m_s**2) for i in range(VEL.start, VEL.stop)),
+            *((int(i), float(P[i, i]) + velocity_growth) for i in range(VEL.start, VEL.stop)),
         ]
         gravity_axes = 3 in axes or 4 in axes
         angles = (0, 1, 2) if gravity_axes else (2,)

@@ -27,7 +27,7 @@ T_REF = 0.05
 LOOSE_PRIOR_DEG_S = 1.0
 
 
-def _lockout_run(cfg: FusionConfig, duration: float = 5.0):
+def _lockout_run(cfg: FusionConfig, duration: float = 5.0, after_event=None):
     rng = np.random.default_rng(3)
     traj = sine_trajectory(
         amplitude_m=(0.5, 0.8, 0.6), frequency_hz=(0.12, 0.1, 0.15),
@@ -40,6 +40,8 @@ def _lockout_run(cfg: FusionConfig, duration: float = 5.0):
     horizontal = [m for m in meas if m.source == "horizontal"]
     for m in horizontal[1:3]:  # the two early, slightly wrong yaw measurements
         m.z[2] += np.deg2rad(0.15)
+    if after_event is not None:
+        after_event([m for m in horizontal if m.t > after_event.t])
     flt = Eskf(cfg)
     run = run_filter(flt, imu, meas, latency_s=0.02)
     return flt, run, truth_pose(traj, run.t, T_REF)
@@ -87,6 +89,30 @@ def test_lockout_is_detected_and_the_filter_reacquires_within_a_second() -> None
     assert np.rad2deg(np.abs(run.rpy[later, 2] - truth[later, 5])).max() < 0.1
     assert np.abs(run.position[later, 1] - truth[later, 1]).max() < 0.03
     assert abs(np.rad2deg(flt.nominal.b_g[2]) - 0.04) < 0.05
+
+
+def test_reacquisition_keeps_the_velocity_through_noisy_fixes() -> None:
+    """Re-acquired, the filter re-opens position and yaw; the velocity only grows by what the
+    accelerometer-bias prior builds over the monitor's window. Two sway fixes 4 cm off either
+    way right after it (within their scatter on a real jacket) then cannot set the velocity:
+    re-opened to the start-up 1 m/s, they read as ~1 m/s of sway rate."""
+    cfg = FusionConfig(initial_gyro_bias_sigma_deg_s=LOOSE_PRIOR_DEG_S)
+    flt, _, _ = _lockout_run(cfg)
+    (event,) = flt.events
+
+    def noisy_fixes(later):
+        later[0].z[1] += 0.04
+        later[1].z[1] -= 0.04
+
+    noisy_fixes.t = event.t
+    flt, run, truth = _lockout_run(cfg, after_event=noisy_fixes)
+    assert [e.reason for e in flt.events] == [REASON_IN_A_ROW]
+    assert _horizontal_acceptance(run, event.t + 1e-6) > 0.98
+    # With the velocity re-opened to 1 m/s the sway error reached 14 cm, and 5.5 cm half a
+    # second later; now 3.7 and 1.2 cm.
+    sway_error = np.abs(run.position[:, 1] - truth[:, 1])
+    assert sway_error[run.t > event.t].max() < 0.05
+    assert sway_error[run.t > event.t + 0.5].max() < 0.02
 
 
 def test_tight_default_prior_does_not_lock_out() -> None:
