@@ -61,12 +61,11 @@ def error_report(
     converged_below_m: float = 0.02,
 ) -> ErrorReport:
     """Statistics of |estimate − truth| after ``warmup_s`` seconds of output."""
-    inside = (est_t >= truth.t[0]) & (est_t <= truth.t[-1])
+    inside, keep = _scored_outputs(est_t, truth, warmup_s)
     est_t, est_position, est_rpy = est_t[inside], est_position[inside], est_rpy[inside]
     if est_t.size == 0:
         raise ValueError("no estimated poses fall inside the truth track")
     pos_err, rpy_err = pose_errors(est_t, est_position, est_rpy, truth)
-    keep = est_t >= est_t[0] + warmup_s
     if not keep.any():
         raise ValueError(f"the run is shorter than the {warmup_s} s convergence window")
     abs_err = {
