@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections import Counter
 from pathlib import Path
 
@@ -80,11 +81,13 @@ def results_table(results: list[CaseResult]) -> str:
 
 def normalised_table(results: list[CaseResult]) -> str:
     """Markdown table: per axis, the % of outputs with |error| / σ within 2 and within 3
-    (targets ≥ 95 % and ≥ 99.5 %; σ from each output's own covariance)."""
+    (targets ≥ 95 % and ≥ 99.5 %; σ from each output's own covariance), and the % of outputs
+    with heave flagged unmeasured with heave's p95 over the others (what the output claims)."""
     head = (
         "| case | config | within ±2σ % x / y / z / roll / pitch / yaw | "
-        "within ±3σ % x / y / z / roll / pitch / yaw | honest | recoveries |\n"
-        "|---|---|---|---|---|---|"
+        "within ±3σ % x / y / z / roll / pitch / yaw | honest | recoveries | "
+        "z flagged % / claimed p95 cm |\n"
+        "|---|---|---|---|---|---|---|"
     )
     rows = [head]
     for r in results:
@@ -97,9 +100,18 @@ def normalised_table(results: list[CaseResult]) -> str:
 
         rows.append(
             f"| {r.case.name} | {r.config_name} | {pct(2.0)} | {pct(3.0)} | "
-            f"{'yes' if r.coverage.meets_targets() else 'no'} | {r.recoveries} |"
+            f"{'yes' if r.coverage.meets_targets() else 'no'} | {r.recoveries} | "
+            f"{_claimed_heave(r)} |"
         )
     return "\n".join(rows)
+
+
+def _claimed_heave(r: CaseResult) -> str:
+    if r.claimed is None:
+        return "–"
+    p95 = r.claimed.p95["z"]
+    return (f"{100 * r.claimed.flagged['z']:.1f} / "
+            f"{'–' if math.isnan(p95) else f'{100 * p95:.2f}'}")
 
 
 def pattern_table(results: list[CaseResult]) -> str:

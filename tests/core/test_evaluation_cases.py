@@ -43,3 +43,22 @@ def test_evaluate_rejects_a_negative_pattern_count_and_an_unknown_case(capsys):
     assert "--error-patterns" in capsys.readouterr().err
     assert main(["evaluate", "--cases", "no such case"]) == 2
     assert "unknown case" in capsys.readouterr().err
+
+
+def test_the_normalised_table_says_how_often_heave_is_flagged_and_what_it_claims():
+    from lru_core.config import LruConfig
+    from lru_core.evaluation.cases import run_case
+    from lru_core.evaluation.report import normalised_table
+
+    case = next(c for c in CASES if c.name == "jacket JONSWAP")
+    result = run_case(case, LruConfig(), "ours", 6.0, 1)
+    claimed = result.claimed
+    assert claimed is not None and set(claimed.flagged) == {"x", "y", "z", "roll", "pitch",
+                                                            "yaw"}
+    # The jacket's heave is measured: nothing flagged, and the claimed error is the error.
+    assert claimed.flagged["z"] == 0.0
+    assert claimed.p95["z"] == result.errors.axes["z"].p95
+    row = normalised_table([result]).splitlines()[2]
+    flagged, p95 = row.strip("|").split("|")[-1].split(" / ")
+    assert float(flagged) == 0.0
+    assert abs(float(p95) - 100 * claimed.p95["z"]) < 0.006
