@@ -369,6 +369,8 @@ class ScanMatcher:
         measurement, dropped = None, _NO_DIRS
         if fit is not None:
             measurement, dropped = self._measurement(fit, scan.t, rpy)
+            if measurement is not None and self._matching.ends_only:
+                measurement = replace(measurement, member_ends_only=True)
             if measurement is None:
                 status = "no_match"
             elif map_t is not None:
@@ -549,6 +551,9 @@ class ScanMatcher:
 class Matching(Protocol):
     """How a :class:`ScanMatcher` turns one scan's detections into a 2-D fit."""
 
+    ends_only: bool
+    """Whether the last :meth:`fit` was the tops of vertical members alone."""
+
     def set_reference(self, pre: PreprocessedScan, dets: LandmarkSet, seed_t) -> None:
         """The reference scan (its detections at ``seed_t`` in L's plane)."""
 
@@ -574,6 +579,7 @@ class MapMatcher:
         self.cfg = cfg
         self.projection = projection
         self.map = landmark_map
+        self.ends_only = False
         mode = cfg.icp.map_landmark_uncertainty
         self._map_uncertainty = mode == "both" or mode == projection
         slope = cfg.icp.line_bias_slope
@@ -594,6 +600,7 @@ class MapMatcher:
         seed_sigma: NDArray[np.float64] | None = None,
     ) -> tuple[IcpResult | None, str, float | None]:
         """The point-to-landmark fit, its status and the mean beam index of its points."""
+        self.ends_only = False
         if assoc is None or not assoc.pairs:
             return None, "no_match", None
         lut = np.full(len(dets.all) + 1, -1, dtype=np.int64)
@@ -641,6 +648,7 @@ class MapMatcher:
             self.cfg.association.line_extent_margin_m, free, shape, self._bias_slope,
         )
         beams = np.concatenate([pre.beam_index[sel], ends.beams])
+        self.ends_only = bool(ends.count)
         return fit, "ok", float(np.mean(beams))
 
 
@@ -660,6 +668,8 @@ class ThesisMatcher:
     """Thesis section 4.4.1 / algorithm 5: ICP of all inliers against the reference scan's
     landmarks, seeded with the prediction. It owns that reference (:class:`_ThesisReference`,
     made from the reference scan's detections)."""
+
+    ends_only = False  # the thesis has no member ends
 
     def __init__(self, cfg: PipelineConfig) -> None:
         self.cfg = cfg

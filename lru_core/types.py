@@ -257,6 +257,11 @@ class PoseMeasurement:
     """(k, k) the part of ``R`` that is the sensor's systematic error: the same from one scan
     to the next while the scene sits still in the scanner's view (None: all of R is white).
     A filter may model it as a correlated bias instead of independent noise."""
+    member_ends_only: bool = False
+    """True when the fit behind it was the tops of vertical members alone
+    (:mod:`lru_core.end_matching`): a height whose error is the beam spacing's quantisation,
+    fixed in the map's end and slow in the scan's, which the filter cannot average away. The
+    per-axis status then does not count heave it holds only with gravity's pitch."""
 
     def __post_init__(self) -> None:
         k = self.z.shape[0]

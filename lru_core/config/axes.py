@@ -28,6 +28,17 @@ class AxesConfig(StrictModel):
         "that axis to count as measured, deg (a scan of walls 1.5 m away gives ~0.35°; "
         "the default scenes 0.01–0.05°).",
     )
+    gravity_sigma_deg: float | None = Field(
+        0.1, gt=0.0,
+        description="How well gravity levels roll and pitch while an IMU runs, deg (the "
+        "random population's worst roll/pitch p95 is 0.06–0.09°). A translation axis that "
+        "one measurement holds only in combination with roll or pitch (heave from z + range "
+        "· pitch of a surface 8 m away) counts as measured when its σ, with roll and pitch "
+        "known to this and the axes the laser measures on their own to their bound, is "
+        "within measured_sigma_m; its output σ is then at least that σ. Not from the tops "
+        "of vertical members alone (PoseMeasurement.member_ends_only). None: such an axis "
+        "is unmeasured.",
+    )
     unmeasured_after_s: float = Field(
         1.0, gt=0.0,
         description="An axis no accepted measurement has constrained for this long (since "

@@ -9,9 +9,15 @@ come out unmeasured, as it must. The scan matcher already drops the directions i
 not constrain (:func:`lru_core.scan_matching.measurement_from_fit`), so a vertical scanner
 that sees nothing horizontal sends no heave row at all.
 
-Roll and pitch are also measured by gravity whenever the filter integrates an IMU. A
-translation axis whose σ has grown past the LOST bound counts as unmeasured however recently
-it was measured (a heave no scan ever gave, at the start, grows past it within a second).
+Roll and pitch are also measured by gravity whenever the filter integrates an IMU. So a
+translation axis that a measurement holds only together with them (heave from
+``z + range · pitch`` of a slab) is measured too when, with roll and pitch known to
+``axes.gravity_sigma_deg`` and the laser-measured axes to their bound, its marginal σ is
+within the bound; that σ is then its output σ's floor. Not from the tops of vertical members
+alone (:attr:`~lru_core.types.PoseMeasurement.member_ends_only`): their error is a
+quantisation the filter cannot average away. A translation axis whose σ has grown past the
+LOST bound counts as unmeasured however recently it was measured (a heave no scan ever gave,
+at the start, grows past it within a second).
 """
 
 from __future__ import annotations
@@ -34,28 +40,42 @@ GRAVITY_AXES = (PoseAxis.ROLL, PoseAxis.PITCH)
 
 
 def measured_axes(
-    m: PoseMeasurement, max_sigma_m: float, max_sigma_rad: float
+    m: PoseMeasurement, max_sigma_m: float, max_sigma_rad: float,
+    prior_information: Sequence[float] | None = None,
 ) -> tuple[PoseAxis, ...]:
-    """The axes ``m`` alone constrains to within the bounds (module docstring)."""
-    H = np.ascontiguousarray(m.H, dtype=np.float64)
-    R = np.ascontiguousarray(m.R, dtype=np.float64)
-    if H.ndim != 2 or H.shape[0] == 0 or H.shape[1] != 6 or R.shape != (H.shape[0],) * 2:
-        return ()
-    try:
-        var = _marginal_variances(H, R)
-    except np.linalg.LinAlgError:
+    """The axes ``m`` alone constrains to within the bounds (module docstring), or with
+    ``prior_information`` (6,) (1/σ² per axis, e.g. roll and pitch from gravity) added."""
+    var = marginal_variances(m, prior_information)
+    if var is None:
         return ()
     bounds = (max_sigma_m**2,) * 3 + (max_sigma_rad**2,) * 3
     return tuple(PoseAxis(a) for a in range(6) if var[a] <= bounds[a])
 
 
+def marginal_variances(
+    m: PoseMeasurement, prior_information: Sequence[float] | None = None
+) -> NDArray[np.float64] | None:
+    """``diag((Hᵀ R⁻¹ H + diag(prior) + ε I)⁻¹)`` (6,) of ``m``; None for a malformed one."""
+    H = np.ascontiguousarray(m.H, dtype=np.float64)
+    R = np.ascontiguousarray(m.R, dtype=np.float64)
+    if H.ndim != 2 or H.shape[0] == 0 or H.shape[1] != 6 or R.shape != (H.shape[0],) * 2:
+        return None
+    prior = np.zeros(6) if prior_information is None else np.asarray(
+        prior_information, dtype=np.float64)
+    try:
+        return _marginal_variances(H, R, prior)
+    except np.linalg.LinAlgError:
+        return None
+
+
 @numba.njit(cache=True)
-def _marginal_variances(H, R):  # pragma: no cover - compiled
-    """``diag((Hᵀ R⁻¹ H + ε I)⁻¹)``: one compiled call instead of a handful of numpy ones on
-    6×6 matrices, which cost more than the algebra (this runs for every accepted scan)."""
+def _marginal_variances(H, R, prior):  # pragma: no cover - compiled
+    """``diag((Hᵀ R⁻¹ H + diag(prior) + ε I)⁻¹)``: one compiled call instead of a handful of
+    numpy ones on 6×6 matrices, which cost more than the algebra (this runs for every
+    accepted scan)."""
     whitened = np.linalg.solve(R, H)
     info = H.T @ whitened
-    sym = 0.5 * (info + info.T) + _EPSILON * np.eye(6)
+    sym = 0.5 * (info + info.T) + _EPSILON * np.eye(6) + np.diag(prior)
     return np.diag(np.linalg.inv(sym)).copy()
 
 
@@ -106,23 +126,63 @@ class AxisTracker:
         """When an accepted laser row last had each axis in it (combinations too)."""
         self._always = _mask(self.unobservable_axes)
         self._never = _mask(self.gravity_axes)
+        gravity_sigma = cfg.gravity_sigma_deg
+        self._gravity_prior: list[float] | None = None
+        """Information (1/rad²) gravity gives roll and pitch, for the axes a measurement
+        holds only in combination with them (``axes.gravity_sigma_deg``); None: none."""
+        if gravity_sigma is not None and self.gravity_axes:
+            information = 1.0 / math.radians(gravity_sigma) ** 2
+            self._gravity_prior = [information if a in self.gravity_axes else 0.0
+                                   for a in range(6)]
+        self._held_variance = [0.0] * 6
+        """Per translation axis, the variance of the last measurement that held it only
+        through a combination (0: the last one measured it on its own): the output σ's
+        floor while it is measured that way."""
 
     def reset_reference(self, t: float) -> None:
         """From the reference on, every axis has ``unmeasured_after_s`` to be measured."""
         self._last = [float(t)] * 6
         self._touched = [float(t)] * 6
+        self._held_variance = [0.0] * 6
 
     def observe(self, m: PoseMeasurement) -> None:
         """An accepted laser measurement at ``m.t``."""
         t = float(m.t)
         self._last_any = max(self._last_any, t)
-        for a in measured_axes(m, self.cfg.measured_sigma_m, self._max_sigma_rad):
+        alone = measured_axes(m, self.cfg.measured_sigma_m, self._max_sigma_rad)
+        for a in alone:
             if t > self._last[a]:
                 self._last[a] = t
+                self._held_variance[a] = 0.0
+        if self._gravity_prior is not None and not m.member_ends_only:
+            self._observe_held(m, t, alone)
         touched = np.any(np.abs(np.asarray(m.H, dtype=np.float64)) > 1e-9, axis=0)
         for a in np.flatnonzero(touched[:6]).tolist():
             if t > self._touched[a]:
                 self._touched[a] = t
+
+    def _observe_held(self, m: PoseMeasurement, t: float, alone: tuple[PoseAxis, ...]) -> None:
+        """Translation axes ``m`` pins down only with what else is known: roll and pitch
+        from gravity (``axes.gravity_sigma_deg``), and the axes the laser measures on their
+        own now, each to its bound (a slab 8 m ahead reads z − 8 pitch + 0.005 x, with x
+        from the horizontal scanner). Those are measured, with that variance as their σ
+        floor."""
+        assert self._gravity_prior is not None
+        bound = self.cfg.measured_sigma_m ** 2
+        known = list(self._gravity_prior)
+        for b in range(6):
+            if known[b] == 0.0 and t - self._last[b] <= self._after_s:
+                known[b] = 1.0 / (self._floors[b] * self._floors[b])
+        for a in TRANSLATION_AXES:
+            if a in alone:
+                continue
+            prior = known.copy()
+            prior[a] = 0.0  # the axis itself must come from this measurement
+            var = marginal_variances(m, prior)
+            if var is not None and var[a] <= bound:
+                if t > self._last[a]:
+                    self._last[a] = t
+                self._held_variance[a] = float(var[a])
 
     def widen(self, covariance: NDArray[np.float64], unmeasured: frozenset[int],
               t: float) -> NDArray[np.float64]:
@@ -141,12 +201,16 @@ class AxisTracker:
         Heave keeps its bound while a combination holds it; once no laser row has had it in
         it at all (a leg's top the rolling plane misses for seconds), it drifts on the
         accelerometer bias: its bound grows by ½ b t².
+        A translation axis measured only through a combination with gravity's roll and
+        pitch (``axes.gravity_sigma_deg``) is not unmeasured; its σ is at least that of the
+        measurement that held it.
         Row and column are scaled together: correlations and positive definiteness stay."""
-        if not unmeasured:
+        held = self._held_variance
+        if not unmeasured and held[0] == held[1] == held[2] == 0.0:
             return covariance
         coast_from = self._last_any - self._after_s
         coasting = float(t) - self._last_any > self._after_s
-        floors = [0.0] * 6
+        floors = [held[0], held[1], held[2], 0.0, 0.0, 0.0]
         for a in unmeasured:
             if coasting and self._last[a] >= coast_from:
                 continue

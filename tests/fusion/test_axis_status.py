@@ -41,10 +41,11 @@ def test_measured_axes_come_from_the_information_not_from_which_columns_are_set(
 
 
 def test_an_axis_held_only_in_combination_gets_the_measured_bound_as_its_sigma():
+    # Without gravity's roll and pitch counted (gravity_sigma_deg None), as before session 13.
     from lru_core.config.axes import AxesConfig
     from lru_core.fusion.axes import AxisTracker
 
-    cfg = AxesConfig()
+    cfg = AxesConfig(gravity_sigma_deg=None)
     tracker = AxisTracker(cfg)
     tracker.reset_reference(0.0)
     unit = np.eye(6)
@@ -69,12 +70,56 @@ def test_an_axis_held_only_in_combination_gets_the_measured_bound_as_its_sigma()
     assert np.allclose(np.diag(coasting)[[X, Y, YAW]], np.diag(cov)[[X, Y, YAW]])
     assert np.sqrt(coasting[Z, Z]) == pytest.approx(cfg.measured_sigma_m)
     # Every axis measured until the laser stopped: nothing is raised.
-    measured_all = AxisTracker(cfg)
+    measured_all = AxisTracker(AxesConfig())
     measured_all.reset_reference(0.0)
     for k in range(30):
         m = _rows(*unit, sigma=0.002)
         measured_all.observe(PoseMeasurement(0.1 * k, "s", m.z, m.H, m.R))
     assert measured_all.widen(cov, measured_all.unmeasured(9.0), 9.0) is cov
+
+
+def test_heave_held_with_gravitys_pitch_is_measured_with_that_sigma_but_not_from_ends():
+    # A slab 8 m ahead gives z + 8 pitch; with pitch known to gravity_sigma_deg (0.1°) that
+    # pins heave to √(σ² + (8 m · 0.1°)²) = 1.4 cm: measured, and its σ at least that. The
+    # same row from the tops of vertical members alone (their error is the beam step's
+    # quantisation, which no averaging removes) leaves heave unmeasured, and so does a
+    # tracker without gravity (laser-only: roll and pitch unknown).
+    import math
+
+    from lru_core.config.axes import AxesConfig
+    from lru_core.fusion.axes import AxisTracker
+
+    cfg = AxesConfig()
+    unit = np.eye(6)
+    cov = np.diag([1e-6, 1e-6, 4e-6, 1e-7, 1e-7, 1e-7])
+
+    def track(member_ends_only=False, **kwargs):
+        tracker = AxisTracker(cfg, **kwargs)
+        tracker.reset_reference(0.0)
+        for k in range(30):
+            m = _rows(unit[X], unit[Y], unit[YAW], unit[Z] + 8.0 * unit[PITCH], sigma=0.002)
+            tracker.observe(PoseMeasurement(0.1 * k, "s", m.z, m.H, m.R,
+                                            member_ends_only=member_ends_only))
+        return tracker
+
+    held = track()
+    assert Z not in held.unmeasured(3.0)
+    sigma_z = math.sqrt(held.widen(cov, held.unmeasured(3.0), 3.0)[Z, Z])
+    assert sigma_z == pytest.approx(math.hypot(0.002, 8.0 * math.radians(0.1)), rel=1e-3)
+    # A filter already surer than that keeps the floor; one less sure keeps its own σ.
+    loose = np.diag([1e-6, 1e-6, 0.03**2, 1e-7, 1e-7, 1e-7])
+    assert held.widen(loose, held.unmeasured(3.0), 3.0)[Z, Z] == loose[Z, Z]
+    # Measured on its own later: the floor goes.
+    m = _rows(unit[Z], sigma=0.002)
+    held.observe(PoseMeasurement(3.1, "s", m.z, m.H, m.R))
+    assert held.widen(cov, held.unmeasured(3.1), 3.1)[Z, Z] == cov[Z, Z]
+
+    ends = track(member_ends_only=True)
+    assert Z in ends.unmeasured(3.0)
+    assert math.sqrt(ends.widen(cov, ends.unmeasured(3.0), 3.0)[Z, Z]) == pytest.approx(
+        cfg.measured_sigma_m)
+    laser_only = track(gravity_axes=())
+    assert Z in laser_only.unmeasured(3.0)
 
 
 def _pose(status=PoseStatus.OK, unmeasured=frozenset()):
@@ -185,7 +230,7 @@ def test_an_unmeasured_heave_keeps_its_bound_while_a_combination_holds_it_then_d
     unit = np.eye(6)
     for k in range(40):
         m = _rows(unit[X], unit[Z] - 11.6 * unit[PITCH], sigma=0.02)
-        tracker.observe(PoseMeasurement(0.1 * k, "s", m.z, m.H, m.R))
+        tracker.observe(PoseMeasurement(0.1 * k, "s", m.z, m.H, m.R, member_ends_only=True))
     cov = np.diag([1e-6, 1e-6, 1e-6, 1e-7, 1e-7, 1e-7])
 
     def heave_sigma(t):
