@@ -154,28 +154,30 @@ class AxisTracker:
             if t > self._last[a]:
                 self._last[a] = t
                 self._held_variance[a] = 0.0
-        if self._gravity_prior is not None and not m.member_ends_only:
-            self._observe_held(m, t, alone)
-        touched = np.any(np.abs(np.asarray(m.H, dtype=np.float64)) > 1e-9, axis=0)
-        for a in np.flatnonzero(touched[:6]).tolist():
+        touched = np.flatnonzero(
+            np.any(np.abs(np.asarray(m.H, dtype=np.float64)) > 1e-9, axis=0)[:6]).tolist()
+        for a in touched:
             if t > self._touched[a]:
                 self._touched[a] = t
+        # Only a translation the rows have in them, and not measured on its own, can be
+        # held through a combination (the horizontal scanner's rows have no z at all).
+        candidates = [a for a in TRANSLATION_AXES if a in touched and a not in alone]
+        if candidates and self._gravity_prior is not None and not m.member_ends_only:
+            self._observe_held(m, t, candidates)
 
-    def _observe_held(self, m: PoseMeasurement, t: float, alone: tuple[PoseAxis, ...]) -> None:
-        """Translation axes ``m`` pins down only with what else is known: roll and pitch
-        from gravity (``axes.gravity_sigma_deg``), and the axes the laser measures on their
-        own now, each to its bound (a slab 8 m ahead reads z − 8 pitch + 0.005 x, with x
-        from the horizontal scanner). Those are measured, with that variance as their σ
-        floor."""
+    def _observe_held(self, m: PoseMeasurement, t: float, candidates: list[PoseAxis]) -> None:
+        """The ``candidates`` (translation axes) ``m`` pins down only with what else is
+        known: roll and pitch from gravity (``axes.gravity_sigma_deg``), and the axes the
+        laser measures on their own now, each to its bound (a slab 8 m ahead reads
+        z − 8 pitch + 0.005 x, with x from the horizontal scanner). Those are measured,
+        with that variance as their σ floor."""
         assert self._gravity_prior is not None
         bound = self.cfg.measured_sigma_m ** 2
         known = list(self._gravity_prior)
         for b in range(6):
             if known[b] == 0.0 and t - self._last[b] <= self._after_s:
                 known[b] = 1.0 / (self._floors[b] * self._floors[b])
-        for a in TRANSLATION_AXES:
-            if a in alone:
-                continue
+        for a in candidates:
             prior = known.copy()
             prior[a] = 0.0  # the axis itself must come from this measurement
             var = marginal_variances(m, prior)
