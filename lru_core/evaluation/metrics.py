@@ -153,10 +153,9 @@ def claimed_errors(
 ) -> ClaimedErrors:
     """:class:`ClaimedErrors` over the same outputs as :func:`error_report`; ``unmeasured``
     (N, 6) is True where an output flagged the axis (:attr:`lru_core.types.Pose.unmeasured`)."""
-    inside, keep = _scored_outputs(est_t, truth, warmup_s)
-    pos_err, rpy_err = pose_errors(est_t[inside], est_position[inside], est_rpy[inside], truth)
-    err = np.abs(np.concatenate([pos_err, np.rad2deg(rpy_err)], axis=1))[keep]
-    flags = np.asarray(unmeasured, dtype=bool)[inside][keep]
+    scored, err = _scored_abs_errors(est_t, est_position, est_rpy, truth, warmup_s)
+    err[:, 3:] = np.rad2deg(err[:, 3:])
+    flags = np.asarray(unmeasured, dtype=bool)[scored]
     flagged, p95, worst = {}, {}, {}
     for i, a in enumerate(AXES):
         claimed = err[~flags[:, i], i]
@@ -176,6 +175,22 @@ def _scored_outputs(
     return inside, t >= (t[0] if t.size else 0.0) + warmup_s
 
 
+def _scored_abs_errors(
+    est_t: NDArray[np.float64],
+    est_position: NDArray[np.float64],
+    est_rpy: NDArray[np.float64],
+    truth: TruthTrack,
+    warmup_s: float,
+) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
+    """The scored outputs (mask over ``est_t``: inside the truth track, after the window)
+    and their |error| (K, 6), m and rad."""
+    inside, keep = _scored_outputs(est_t, truth, warmup_s)
+    pos_err, rpy_err = pose_errors(est_t[inside], est_position[inside], est_rpy[inside], truth)
+    scored = inside.copy()
+    scored[inside] = keep
+    return scored, np.abs(np.concatenate([pos_err, rpy_err], axis=1))[keep]
+
+
 def normalised_coverage(
     est_t: NDArray[np.float64],
     est_position: NDArray[np.float64],
@@ -187,11 +202,8 @@ def normalised_coverage(
     """Coverage of |estimate − truth| / σ over the same outputs as :func:`error_report`;
     ``est_sigma`` (N, 6) is the square root of the output covariance's diagonal (m, rad).
     A σ of 0 with a non-zero error counts as outside every bound; an infinite σ inside."""
-    inside, keep = _scored_outputs(est_t, truth, warmup_s)
-    est_t, est_sigma = est_t[inside], np.asarray(est_sigma, dtype=float)[inside]
-    pos_err, rpy_err = pose_errors(est_t, est_position[inside], est_rpy[inside], truth)
-    err = np.abs(np.concatenate([pos_err, rpy_err], axis=1))[keep]
-    sigma = est_sigma[keep]
+    scored, err = _scored_abs_errors(est_t, est_position, est_rpy, truth, warmup_s)
+    sigma = np.asarray(est_sigma, dtype=float)[scored]
     with np.errstate(divide="ignore", invalid="ignore"):
         z = np.where(err == 0.0, 0.0, err / sigma)
     z = np.where(np.isnan(z), np.inf, z)
@@ -200,4 +212,4 @@ def normalised_coverage(
                 for i, a in enumerate(AXES)}
         for bound in NORMALISED_BOUNDS
     }
-    return Coverage(within=within, n_samples=int(keep.sum()))
+    return Coverage(within=within, n_samples=int(scored.sum()))
