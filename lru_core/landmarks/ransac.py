@@ -472,15 +472,20 @@ def _circle3(pts, i, j, k):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def _free_space_ok(pts, beam, end, step, cx, cy, r, vx, vy, th):  # pragma: no cover - compiled
+def _free_space_ok(pts, beam, end, step, cx, cy, r, vx, vy, th,
+                   bridge):  # pragma: no cover - compiled
     """Beyond one end of an arc run, beams must agree with a solid circle: a beam whose ray
     meets the circle must return from it (within 3·th; a grazing ray may return a mixed pixel
     from behind), and the first beam that misses it must come from behind it. A leg, a torso
     continuing past the fitted silhouette, or a pillar partly hidden by something in front
-    all fail."""
+    all fail. With ``bridge`` (``arc.bridge_occlusions``) something clearly in front is an
+    occluder, as it is inside the run: it hides the rest of the rim, and the beams past it
+    are checked instead. A monopile whose last visible beam meets a landing tube is a
+    pillar; the chord check still asks for enough of it."""
     n = pts.shape[0]
     i = end
-    for _ in range(4):
+    checked = 0
+    while checked < 4:
         j = i + step
         if j < 0 or j >= n:
             return True
@@ -490,7 +495,10 @@ def _free_space_ok(pts, beam, end, step, cx, cy, r, vx, vy, th):  # pragma: no c
         if perp < r:
             hit = along - np.sqrt(r * r - perp * perp)
             if rng < hit - 3.0 * th:
-                return False  # something in front: occluded, not a clean arc
+                if not bridge:
+                    return False  # something in front: occluded, not a clean arc
+                i = j
+                continue
             # Lateral spacing of neighbouring rays at this range: the grazing zone.
             qx = pts[i, 0] - vx
             qy = pts[i, 1] - vy
@@ -499,7 +507,10 @@ def _free_space_ok(pts, beam, end, step, cx, cy, r, vx, vy, th):  # pragma: no c
                 return False  # the ray passes through where the pillar would be
             # On the circle, or a grazing ray's mixed pixel: look further.
         else:
+            if bridge and rng < along - r - 3.0 * th:
+                return True  # the occluder goes on past the silhouette: nothing to see
             return rng > along + 0.5 * r  # background, well behind the pillar
+        checked += 1
         i = j
     return True
 
@@ -595,8 +606,8 @@ def _refine_arc(pts, beam, usable, cx, cy, r, seed, prm, view):  # pragma: no co
         ok = _looks_round(pts, idx, rms, prm)
     if ok and prm.free_space_check:
         ok = (
-            _free_space_ok(pts, beam, f, -1, cx, cy, r, vx, vy, th)
-            and _free_space_ok(pts, beam, g, 1, cx, cy, r, vx, vy, th)
+            _free_space_ok(pts, beam, f, -1, cx, cy, r, vx, vy, th, prm.bridge_occlusions)
+            and _free_space_ok(pts, beam, g, 1, cx, cy, r, vx, vy, th, prm.bridge_occlusions)
             and _nothing_seen_through(pts, idx, cx, cy, r, vx, vy, th)
         )
     return ok, _arc_row(cx, cy, r, rms, chord, cov), idx

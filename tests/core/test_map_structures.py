@@ -313,3 +313,26 @@ def test_tubes_the_box_cut_away_still_hide_the_monopile_behind_them():
         assert len(whole) == 1 and abs(whole[0].radius - 2.41) < 0.03, seed
         assert np.ptp(pre.points[whole[0].inliers, 1]) > 1.9 + 0.6
         assert not monopiles(), seed
+
+
+def _monopile_with_a_tube_over_its_rim(tube_x=8.3, tube_y=3.0, tube_r=0.22):
+    """A monopile (r 2.41 m, face 9 m ahead) whose upper rim, out to its silhouette, a landing
+    tube in front hides: the last beam on the monopile meets the tube."""
+    cx, y = 9.0 + 2.41, 1.65
+    return Scene([Pillar(cx, y, 2.41), Pillar(tube_x, tube_y, tube_r)]), np.array([cx, y])
+
+
+def test_a_monopile_whose_rim_a_tube_hides_is_a_pillar():
+    # Without bridging, a beam beyond the arc's end that returns from something nearer made
+    # it "a pillar partly hidden": a wind turbine whose landing tube covered one rim had no
+    # monopile, and its yaw no landmark (population seed 2, wind turbine 8, sea 1).
+    scene, centre = _monopile_with_a_tube_over_its_rim()
+    bridging_off = LandmarkConfig().model_copy(
+        update={"arc": LandmarkConfig().arc.model_copy(update={"bridge_occlusions": False})})
+    for seed in range(3):
+        _, found = _detect_noisy(scene, seed)
+        big = [a for a in found.arcs if np.hypot(*(a.centre - centre)) < 0.1]
+        assert len(big) == 1 and abs(big[0].radius - 2.41) < 0.03, seed
+        _, found = _detect_noisy(scene, seed, bridging_off)
+        assert not [a for a in found.arcs if np.hypot(*(a.centre - centre)) < 0.3], seed
+
