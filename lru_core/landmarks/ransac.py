@@ -220,11 +220,18 @@ def _hidden_by_nearer(px, py, cx, cy, r, view, margin):  # pragma: no cover - co
 
 
 @numba.njit(cache=True, inline="always")
-def _dropped_hides(view, b, cx, cy, r, margin):  # pragma: no cover - compiled
-    """Beam ``b`` returned an echo the boxes dropped, and it hides the circle."""
+def _dropped_bridges(view, b, cx, cy, r, th):  # pragma: no cover - compiled
+    """Beam ``b`` returned an echo the boxes dropped, and it hides the circle (more than
+    3·``th`` in front) or lies on it (within ``th``: the box cuts the circle, as the near
+    edge cuts a landing tube the vessel surges towards). Either way the beam is no miss; the
+    echo itself is never fitted."""
     if b >= view.dropped.shape[0] or not np.isfinite(view.dropped[b, 0]):
         return False
-    return _hidden_by_nearer(view.dropped[b, 0], view.dropped[b, 1], cx, cy, r, view, margin)
+    px = view.dropped[b, 0]
+    py = view.dropped[b, 1]
+    if abs(np.sqrt((px - cx) ** 2 + (py - cy) ** 2) - r) < th:
+        return True
+    return _hidden_by_nearer(px, py, cx, cy, r, view, 3.0 * th)
 
 
 @numba.njit(cache=True, inline="always")
@@ -251,8 +258,8 @@ def _walk_one_way(pts, beam, usable, kind, p0, p1, p2, seed, step, th, prm,
         else:
             for b in range(beam[i - step] + step, beam[i], step):
                 # A beam without a point: no echo (a miss), or one the boxes dropped, which
-                # may hide the circle as a kept one would.
-                if _dropped_hides(view, b, p0, p1, p2, 3.0 * th):
+                # may hide the circle as a kept one would, or lie on it.
+                if _dropped_bridges(view, b, p0, p1, p2, th):
                     bridged = True
                     miss = 0
                 else:

@@ -336,3 +336,29 @@ def test_a_monopile_whose_rim_a_tube_hides_is_a_pillar():
         _, found = _detect_noisy(scene, seed, bridging_off)
         assert not [a for a in found.arcs if np.hypot(*(a.centre - centre)) < 0.3], seed
 
+
+def test_a_tube_the_box_cuts_is_one_arc_with_its_radius():
+    # The vessel surges towards the landing and the box's near edge cuts the tubes' fronts
+    # away: the dropped echoes lie on the tube and join its two flanks into one run.
+    from lru_core.config.preprocess import BoundingBox
+
+    tube = np.array([6.75, 0.7])
+    scene = Scene([Pillar(*tube, 0.28)])
+    pre_cfg = PreprocessConfig(box=BoundingBox(x_min_m=6.53, x_max_m=20.0, second_min_m=-15.0,
+                                               second_max_m=15.0))
+    for seed in range(3):
+        scan = render_scan(scene, H, static_pose(), rng=np.random.default_rng(seed),
+                           mixed_pixel_prob=0.5, noise_sigma=0.0084)
+        pre = preprocess_scan(scan, H, pre_cfg, "xy")
+        assert np.isfinite(pre.dropped_points[:, 0]).sum() >= 10  # the front, cut away
+
+        def tubes(**kw):
+            found = detect_landmarks(pre.points, pre.beam_index, LandmarkConfig(),
+                                     np.random.default_rng(seed), None, STEP, **kw)
+            return [a for a in found.arcs if np.hypot(*(a.centre - tube)) < 0.05]
+
+        whole = tubes(dropped_points=pre.dropped_points)
+        assert len(whole) == 1 and abs(whole[0].radius - 0.28) < 0.02, seed
+        flanks = pre.points[whole[0].inliers, 1]
+        assert flanks.min() < tube[1] - 0.2 and flanks.max() > tube[1] + 0.2
+        assert not [a for a in tubes() if abs(a.radius - 0.28) < 0.02], seed
