@@ -39,6 +39,9 @@ class ErrorReport:
     """Seconds from the first output until the position error falls below the threshold and
     stays there for :data:`CONVERGED_HOLD_S`."""
     n_samples: int
+    convergence_axis: str | None = None
+    """The translation that held convergence up: the largest at the last output at or above
+    the threshold before it (any, if it never converged); None if below from the start."""
 
 
 def pose_errors(
@@ -77,14 +80,30 @@ def error_report(
         for a, e in abs_err.items()
     }
     jumps = np.linalg.norm(np.diff(pos_err[keep], axis=0), axis=1)
-    conv = convergence_time(est_t, np.max(np.abs(pos_err), axis=1), converged_below_m)
+    abs_pos = np.abs(pos_err)
+    conv = convergence_time(est_t, np.max(abs_pos, axis=1), converged_below_m)
     return ErrorReport(
         axes=stats,
         abs_errors=abs_err,
         max_jump_m=float(jumps.max()) if jumps.size else 0.0,
         convergence_time_s=conv,
         n_samples=int(keep.sum()),
+        convergence_axis=convergence_axis(est_t, abs_pos, converged_below_m, conv),
     )
+
+
+def convergence_axis(
+    t: NDArray[np.float64], abs_position_error: NDArray[np.float64], threshold: float,
+    convergence_s: float,
+) -> str | None:
+    """Which of x, y, z kept the position error at or above ``threshold`` last before
+    ``convergence_s`` (from ``t[0]``; inf: the last such output of all); None if none was."""
+    above = np.max(abs_position_error, axis=1) >= threshold
+    above &= t - t[0] < convergence_s
+    hits = np.nonzero(above)[0]
+    if not hits.size:
+        return None
+    return AXES[int(np.argmax(abs_position_error[hits[-1]]))]
 
 
 def convergence_time(

@@ -61,6 +61,10 @@ class PopulationRun:
     def convergence_s(self) -> float:
         return math.inf if self.errors is None else self.errors.convergence_time_s
 
+    @property
+    def convergence_axis(self) -> str | None:
+        return None if self.errors is None else self.errors.convergence_axis
+
     def flagged(self, axis: str) -> float:
         """Share of the outputs with ``axis`` flagged unmeasured, 0…1."""
         return math.nan if self.claimed is None else self.claimed.flagged[axis]
@@ -190,11 +194,23 @@ def distribution_table(runs: list[PopulationRun]) -> str:
         f"Convergence (position error < 2 cm for 2 s): median "
         f"{'never' if not math.isfinite(np.median(conv)) else f'{np.median(conv):.2f} s'}, "
         f"worst {conv_text}; {int(np.sum(conv <= TARGETS['convergence_s']))} of {len(runs)} "
-        f"runs within {TARGETS['convergence_s']:g} s.",
+        f"runs within {TARGETS['convergence_s']:g} s.{_late_axes(runs)}",
         "",
         *_claimed_lines(runs),
     ]
     return "\n".join(lines)
+
+
+def _late_axes(runs: list[PopulationRun]) -> str:
+    """Which translation held up the runs that converge later than the target."""
+    from .report import TARGETS
+
+    late = [r for r in runs if not r.failed and r.convergence_s > TARGETS["convergence_s"]]
+    if not late:
+        return ""
+    counts = {a: sum(r.convergence_axis == a for r in late) for a in TRANSLATION}
+    held = ", ".join(f"{a} {n}" for a, n in counts.items() if n)
+    return f" The {len(late)} later ones are held up by {held}."
 
 
 def _claimed_lines(runs: list[PopulationRun]) -> list[str]:
@@ -229,7 +245,7 @@ def runs_table(runs: list[PopulationRun]) -> str:
     """Markdown: one row per run."""
     lines = [
         "| platform | kind | sea | x / y / z p95 cm | x / y / z max cm | roll / pitch / yaw "
-        "p95 ° | conv s | worst ±2σ % | z flagged % / claimed p95 cm | missed |",
+        "p95 ° | conv s (axis) | worst ±2σ % | z flagged % / claimed p95 cm | missed |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in runs:
@@ -241,6 +257,8 @@ def runs_table(runs: list[PopulationRun]) -> str:
         mx = " / ".join(_fmt(r.max(a), 100, 2) for a in TRANSLATION)
         ang = " / ".join(_fmt(r.p95(a), 1, 3) for a in ROTATION)
         conv = "never" if not math.isfinite(r.convergence_s) else f"{r.convergence_s:.2f}"
+        if r.convergence_axis is not None:
+            conv += f" ({r.convergence_axis})"
         worst2 = min(r.within(2.0, a) for a in AXES)
         heave = f"{100 * r.flagged('z'):.1f} / {_fmt(r.claimed_p95('z'), 100, 2)}"
         lines.append(

@@ -7,7 +7,9 @@ import math
 import numpy as np
 
 from lru_core.config import LruConfig
-from lru_core.evaluation.metrics import AXES, claimed_errors, error_report, normalised_coverage
+from lru_core.evaluation.metrics import (
+    AXES, claimed_errors, convergence_axis, error_report, normalised_coverage,
+)
 from lru_core.evaluation.population import (
     distribution_table,
     population_summary,
@@ -61,6 +63,25 @@ def test_claimed_errors_leave_out_the_outputs_that_flag_the_axis():
     assert never.flagged["z"] == 1.0 and math.isnan(never.p95["z"])
 
 
+def test_the_convergence_axis_is_the_one_above_the_threshold_last():
+    # Sway is 5 cm off for the first 0.5 s, heave 3 cm off until 1.5 s: heave holds up
+    # convergence. Never converged, the axis is the last one above the threshold at all.
+    t = np.arange(0.0, 10.0, 0.01)
+    truth = TruthTrack(t=t, position=np.zeros((t.size, 3)), rpy=np.zeros((t.size, 3)))
+    position = np.zeros((t.size, 3))
+    position[t < 0.5, 1] = 0.05
+    position[t < 1.5, 2] = -0.03
+    report = error_report(t, position, np.zeros((t.size, 3)), truth)
+    assert abs(report.convergence_time_s - 1.5) < 0.011 and report.convergence_axis == "z"
+    assert convergence_axis(t, np.abs(position), 0.02, 0.3) == "y"  # before heave is largest
+    position[(t > 2.0) & (t % 1.5 < 0.05), 0] = 0.04  # a 4 cm surge blip every 1.5 s,
+    position[-1, 0] = 0.04  # and on the last output
+    late = error_report(t, position, np.zeros((t.size, 3)), truth)
+    assert math.isinf(late.convergence_time_s) and late.convergence_axis == "x"
+    calm = error_report(t, np.zeros((t.size, 3)), np.zeros((t.size, 3)), truth)
+    assert calm.convergence_time_s == 0.0 and calm.convergence_axis is None
+
+
 def test_a_small_population_run_reports_finite_figures(tmp_path):
     runs = run_population(LruConfig(), 2, population_seed=1, duration_s=6.0, seas=1, workers=1)
     assert [(r.index, r.sea) for r in runs] == [(0, 0), (1, 0)]
@@ -90,6 +111,8 @@ def test_a_small_population_run_reports_finite_figures(tmp_path):
     assert f"--seed {worst.run_seed}" in summary
     assert len(runs_table(runs).splitlines()) == 2 + len(runs)
     assert "Heave flagged unmeasured: median" in table
+    late = [r for r in runs if r.convergence_s > 1.0]
+    assert (" later ones are held up by " in table) == bool(late)
 
 
 def test_evaluate_population_command_writes_the_report_and_rerunnable_files(tmp_path, capsys):
