@@ -288,26 +288,36 @@ def test_a_wider_concentric_circle_is_not_the_map_pillar():
     assert sorted(wider.pairs) == [(1, 1), (2, 2)]
 
 
+def _scan_in_a_box_from(scene, x_min_m, seed, noise):
+    """The scene scanned once, its points kept from ``x_min_m`` forward (and the dropped
+    echoes reported by beam)."""
+    from lru_core.config.preprocess import BoundingBox
+
+    pre_cfg = PreprocessConfig(box=BoundingBox(x_min_m=x_min_m, x_max_m=20.0,
+                                               second_min_m=-15.0, second_max_m=15.0))
+    scan = render_scan(scene, H, static_pose(), rng=np.random.default_rng(seed),
+                       mixed_pixel_prob=0.5, noise_sigma=noise)
+    return preprocess_scan(scan, H, pre_cfg, "xy")
+
+
+def _arcs_around(pre, centre, within_m, seed, **kw):
+    found = detect_landmarks(pre.points, pre.beam_index, LandmarkConfig(),
+                             np.random.default_rng(seed), None, STEP, **kw)
+    return [a for a in found.arcs if np.hypot(*(a.centre - centre)) < within_m]
+
+
 def test_tubes_the_box_cut_away_still_hide_the_monopile_behind_them():
     # The box starts between the landing and the monopile: the tubes' echoes are dropped, and
     # the beams they return look like beams without an echo, unless detection is told where
     # the dropped echoes lie (PreprocessedScan.dropped_points).
-    from lru_core.config.preprocess import BoundingBox
-
     scene, centre = _monopile_behind_its_boat_landing()
-    pre_cfg = PreprocessConfig(box=BoundingBox(x_min_m=8.7, x_max_m=20.0, second_min_m=-15.0,
-                                               second_max_m=15.0))
     for seed in range(3):
-        scan = render_scan(scene, H, static_pose(), rng=np.random.default_rng(seed),
-                           mixed_pixel_prob=0.5, noise_sigma=0.0115)
-        pre = preprocess_scan(scan, H, pre_cfg, "xy")
+        pre = _scan_in_a_box_from(scene, 8.7, seed, noise=0.0115)
         assert np.isfinite(pre.dropped_points[:, 0]).sum() >= 20  # the tubes, cut away
         assert np.all(np.isnan(pre.dropped_points[pre.beam_index]))  # kept beams: none
 
         def monopiles(**kw):
-            found = detect_landmarks(pre.points, pre.beam_index, LandmarkConfig(),
-                                     np.random.default_rng(seed), None, STEP, **kw)
-            return [a for a in found.arcs if np.hypot(*(a.centre - centre)) < 0.1]
+            return _arcs_around(pre, centre, 0.1, seed, **kw)
 
         whole = monopiles(dropped_points=pre.dropped_points)
         assert len(whole) == 1 and abs(whole[0].radius - 2.41) < 0.03, seed
@@ -340,22 +350,14 @@ def test_a_monopile_whose_rim_a_tube_hides_is_a_pillar():
 def test_a_tube_the_box_cuts_is_one_arc_with_its_radius():
     # The vessel surges towards the landing and the box's near edge cuts the tubes' fronts
     # away: the dropped echoes lie on the tube and join its two flanks into one run.
-    from lru_core.config.preprocess import BoundingBox
-
     tube = np.array([6.75, 0.7])
     scene = Scene([Pillar(*tube, 0.28)])
-    pre_cfg = PreprocessConfig(box=BoundingBox(x_min_m=6.53, x_max_m=20.0, second_min_m=-15.0,
-                                               second_max_m=15.0))
     for seed in range(3):
-        scan = render_scan(scene, H, static_pose(), rng=np.random.default_rng(seed),
-                           mixed_pixel_prob=0.5, noise_sigma=0.0084)
-        pre = preprocess_scan(scan, H, pre_cfg, "xy")
+        pre = _scan_in_a_box_from(scene, 6.53, seed, noise=0.0084)
         assert np.isfinite(pre.dropped_points[:, 0]).sum() >= 10  # the front, cut away
 
         def tubes(**kw):
-            found = detect_landmarks(pre.points, pre.beam_index, LandmarkConfig(),
-                                     np.random.default_rng(seed), None, STEP, **kw)
-            return [a for a in found.arcs if np.hypot(*(a.centre - tube)) < 0.05]
+            return _arcs_around(pre, tube, 0.05, seed, **kw)
 
         whole = tubes(dropped_points=pre.dropped_points)
         assert len(whole) == 1 and abs(whole[0].radius - 0.28) < 0.02, seed
