@@ -222,7 +222,7 @@ class ArcRansacConfig(StrictModel):
             "return from it and the first ray past its silhouette must pass behind it; between "
             "its ends no ray may pass through it and return from behind. Rejects legs (two "
             "side by side fit one torso-sized circle, with the wall showing between them), "
-            "torsos and partly hidden pillars."
+            "torsos and, with bridge_occlusions off, partly hidden pillars."
         ),
     )
     sample_window_points: int = Field(
@@ -240,7 +240,10 @@ class ArcRansacConfig(StrictModel):
             "circle (landing tubes before a monopile, a post before a leg): those beams are "
             "no misses and leave no gap. Off, each piece between two occluders is its own "
             "run, too short a part of the circle to pass min_chord_fraction, and a monopile "
-            "behind its boat landing is no landmark at all."
+            "behind its boat landing is no landmark at all. On, the same holds at the run's "
+            "ends (a tube hiding a monopile's rim leaves the free-space check to the beams "
+            "past it), and a beam whose echo the boxes dropped is no miss if that echo lies on "
+            "the circle (the box's near edge cutting a tube's front)."
         ),
     )
 
