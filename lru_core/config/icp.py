@@ -89,15 +89,15 @@ class IcpConfig(StrictModel):
         ),
     )
     line_bias_slope: Literal["none", "xz", "both"] = Field(
-        "xz",
+        "both",
         description=(
             "Which scanners' fits count the slope of the range bias along each line "
             "(landmark_bias_sigma_m varying over landmark_bias_correlation_m turns a line) "
-            "in their covariance: 'xz' the vertical scanner, 'both', or 'none'. In x–z it "
-            "brings the worst pitch p95 of seed 1's population from 0.26° to 0.09°. 'both' "
-            "once broke seed 2's platform 3 sea 1 (surge p95 2 cm -> 80 cm): a "
-            "re-acquisition then re-opened the velocity to 1 m/s, which it no longer does "
-            "(README, issue 11)."
+            "in their covariance: 'xz' the vertical scanner only, 'both', or 'none'. In x–z it "
+            "brings the worst pitch p95 of seed 1's population from 0.26° to 0.09°. In x–y a "
+            "wall seen in pieces between posts turns the yaw by 0.1–0.15° as pieces come and "
+            "go, against a claimed 0.02°: with the slope counted seed 1's jacket 19 sea 1 "
+            "goes from 56 % to 90 % within ±2σ (README, issue 11, session 14)."
         ),
     )
     xz_vertical_lines: Literal["ignore", "direction", "full"] = Field(
