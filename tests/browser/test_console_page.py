@@ -149,6 +149,10 @@ class TestSceneView:
         # viser's client is up, and the scene's points arrive at the scene rate
         box = page.get_by_test_id("scene-frame").bounding_box()
         spread: list[float] = []
+        # On a loaded machine SwiftShader stalls this page past the stream's staleness limit,
+        # and the page rightly greys the view and halves its opacity (the reconnect test checks
+        # the greying). This test asks whether WebGL draws, so it looks through that dimming.
+        page.add_style_tag(content="body.stale .scene iframe { filter: none !important; }")
 
         def rendered() -> bool:
             img = pixels(page.screenshot(clip=box, timeout=120000))
@@ -159,7 +163,8 @@ class TestSceneView:
             spread.append(float(img[int(0.45 * h):, : int(0.4 * w)].std()))
             return spread[-1] > 2.0
 
-        assert wait_until(rendered, 30.0, 0.5), f"the 3-D view stayed blank (pixel std {spread})"
+        # One screenshot takes seconds on a loaded machine: allow as long as the canvas wait.
+        assert wait_until(rendered, 90.0, 0.5), f"the 3-D view stayed blank (pixel std {spread})"
         probe.check()
 
     def test_frame_time_is_measured(self, scene_page):
