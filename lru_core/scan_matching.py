@@ -521,7 +521,9 @@ class ScanMatcher:
         map_prior_pose: NDArray[np.float64] | None = None,
         map_discarded: bool = False,
     ) -> ScanMatchResult:
-        is_reference = is_reference and status in ("reference", "ok")
+        # A scan that made the map is its reference whatever its own fit said (an x–z scan of
+        # vertical lines only has nothing to fit): the filter anchors the map at it.
+        is_reference = is_reference and status != "no_reference"
         return ScanMatchResult(
             t=pre.t,
             scanner=self.scanner,

@@ -271,6 +271,21 @@ def test_vertical_scanner_and_a_wall_not_square_to_x_under_roll(mode):
         assert min(pitch_err) > np.deg2rad(0.2), np.rad2deg(pitch_err)
 
 
+def test_a_reference_scan_with_nothing_to_fit_still_anchors_its_map():
+    """An x–z scan of a wall square to x only: its one line is near-vertical, which the fit
+    leaves out, so the scan measures nothing. It still made the map, and says so (the
+    pipeline anchors the map at ``map_t``); otherwise every later fit against that map would
+    be taken as absolute, its reference's error untracked."""
+    scene = Scene([Wall(10.0, -30.0, 10.0, 30.0)])
+    poses = [((0, 0, 0), (0.0, 0.01, 0.0))] * 2
+    priors = [(np.zeros(3), np.array([0.0, 0.01, 0.0]))] * 2
+    matcher, results = _run(scene, poses, priors, scanner="vertical")
+    first = results[0]
+    assert first.measurement is None and first.status != "reference"
+    assert first.is_reference and first.map_t is not None and first.map_prior_pose is not None
+    assert matcher.map.landmarks and not results[1].is_reference
+
+
 @pytest.mark.parametrize("scene_name", ["pillar_field", "one_wall"])
 def test_measurement_reports_its_systematic_part_within_its_covariance(scene_name):
     # R_systematic is the per-landmark range-bias part of R plus the configured systematic
