@@ -66,6 +66,9 @@ class MapLandmark:
     radius stays the one in ``geometry``)."""
     radius_m2: float = 0.0
     """Arcs: sum of squared deviations of the detected radii (Welford), m²."""
+    derolled: bool = False
+    """x–z lines: made of near-vertical lines corrected for the roll (:mod:`.landmarks.cuts`),
+    so its direction measures pitch."""
 
     @property
     def radius_sd(self) -> float:
@@ -298,6 +301,8 @@ class _Candidate:
     last_scan: int = 0
     points: float = 0.0
     """Lines: points of its latest sighting."""
+    derolled: bool = False
+    """Made of roll-corrected x–z lines (every sighting was)."""
 
 
 def _joint_line(la: MapLandmark, lb: MapLandmark) -> NDArray[np.float64]:
@@ -351,10 +356,11 @@ class LandmarkMap:
 
     # -- building ----------------------------------------------------------------------
     def _add(
-        self, kind, geometry, covariance, from_reference: bool, points: float = 0.0
+        self, kind, geometry, covariance, from_reference: bool, points: float = 0.0,
+        derolled: bool = False,
     ) -> MapLandmark:
         lm = MapLandmark(self._next_id, kind, geometry, covariance, from_reference,
-                         points=points)
+                         points=points, derolled=derolled)
         if kind is LandmarkKind.ARC:
             lm.radius_mean = float(geometry[RADIUS])
         self._next_id += 1
@@ -373,8 +379,9 @@ class LandmarkMap:
             detections.geometry, detections.kinds, float(translation[0]), float(translation[1]),
             float(angle),
         )
-        for det, row in zip(detections.all, rows):
-            self._add(det.kind, row.copy(), det.covariance, True, float(len(det.inliers)))
+        for i, (det, row) in enumerate(zip(detections.all, rows)):
+            self._add(det.kind, row.copy(), det.covariance, True, float(len(det.inliers)),
+                      detections.is_derolled(i))
         self._merge_lines()
         self.ends.initialise(detections, translation, angle)
 
@@ -574,14 +581,14 @@ class LandmarkMap:
             return
         dets = detections.all
         for i in association.unmatched:
-            self._observe_candidate(dets[i], rows[i].copy())
+            self._observe_candidate(dets[i], rows[i].copy(), detections.is_derolled(i))
         self._candidates = [c for c in self._candidates if self._scan_count - c.last_scan <= 2]
         for c in list(self._candidates):
             room = len(self.landmarks) < self.cfg.max_landmarks
             if c.count >= self.cfg.promote_after_scans and room:
                 self._candidates.remove(c)
                 if not self._duplicates_map(c):
-                    self._add(c.kind, c.geometry, c.covariance, False, c.points)
+                    self._add(c.kind, c.geometry, c.covariance, False, c.points, c.derolled)
                     self._merge_lines()
 
     def refine_shape(
@@ -748,6 +755,9 @@ class LandmarkMap:
         allows, an end of either lies off the joint line, or the gap between them is too
         long."""
         merge = self.line_merge
+        if la.derolled != lb.derolled:
+            # One's direction carries the roll's false tilt and the other's does not.
+            return None
         ga, gb = la.geometry, lb.geometry
         # Two walls of a room meeting at 1.4°, each well measured, are two lines however
         # close their offsets: the angle tolerance is statistical, floored and capped.
@@ -811,7 +821,7 @@ class LandmarkMap:
             self.landmarks = [self.landmarks[j] for j in sorted(keep)]
             self._arrays = None
 
-    def _observe_candidate(self, det, row: NDArray[np.float64]) -> None:
+    def _observe_candidate(self, det, row: NDArray[np.float64], derolled: bool) -> None:
         gate = self.cfg.candidate_gate_m
         for c in self._candidates:
             if c.kind is not det.kind or c.last_scan == self._scan_count:
@@ -841,9 +851,11 @@ class LandmarkMap:
                 c.count += 1
                 c.last_scan = self._scan_count
                 c.points = float(len(det.inliers))
+                c.derolled = c.derolled and derolled
                 return
         self._candidates.append(
-            _Candidate(det.kind, row, det.covariance, 1, self._scan_count, float(len(det.inliers)))
+            _Candidate(det.kind, row, det.covariance, 1, self._scan_count, float(len(det.inliers)),
+                       derolled)
         )
 
     def _duplicates_map(self, c: _Candidate) -> bool:

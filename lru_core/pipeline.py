@@ -36,6 +36,8 @@ from .config.preprocess import ScanBox
 from .frames import wrap_angle
 from .fusion import LaserOnlyKf, MotionFilter, UpdateReport, make_filter, warm_up_kernels
 from .fusion.consistency import REASON_MAP_REBUILT, FusionEvent
+from .association import transform_geometry
+from .landmarks.cuts import VerticalSurfaces
 from .projection import plane_pose_axes
 from .scan_matching import LandmarkView, ScanMatcher, ScanMatchResult, ScanPrior
 from .types import ImuSample, LaserScan, Pose, PoseMeasurement, Rig, SensorSample
@@ -119,6 +121,9 @@ class LruPipeline:
         self._next_output_t = -math.inf
         self._last_pose: Pose | None = None
         self._latest_scans: Mapping[str, ScanMatchResult] = MappingProxyType({})
+        self._first_scan_t: dict[str, float] = {}
+        """Each vertical scanner's first scan, while its reference waits for a horizontal
+        map (:meth:`_awaits_surfaces`)."""
         self._pending: list[tuple[float, str, object]] = []
         """Map anchors (with their prior pose) and measurements waiting for the IMU to reach
         their time, in time order."""
@@ -202,7 +207,7 @@ class LruPipeline:
 
     def _step_scan(self, scan: LaserScan) -> PipelineOutput:
         matcher = self.matchers.get(scan.scanner)
-        if matcher is None or not self.filter.initialised:
+        if matcher is None or not self.filter.initialised or self._awaits_surfaces(scan, matcher):
             return PipelineOutput(pose=self._last_pose, emit=False)
         first_scan = self.reference_t is None
         if first_scan:
@@ -278,6 +283,7 @@ class LruPipeline:
         offset = self.filter.scan_offset(matcher.scanner, t)
         offset[[a for a in range(6) if a not in plane_pose_axes(matcher.projection)]] = 0.0
         position, rpy = pose.position - offset[:3], wrap_angle(pose.rpy - offset[3:])
+        surfaces = self._vertical_surfaces(t, pose) if matcher.derolls_vertical_lines else None
         return ScanPrior(
             t=t,
             position=position,
@@ -287,7 +293,42 @@ class LruPipeline:
             converged=self.filter.stats.total_accepted > 0,
             reference_from_prior=reference_from_prior,
             position_sigma=np.sqrt(np.clip(np.diag(pose.covariance)[:3], 0.0, None)),
+            surfaces=surfaces,
         )
+
+    def _awaits_surfaces(self, scan: LaserScan, matcher: ScanMatcher) -> bool:
+        """Whether a vertical scanner's reference waits for a horizontal map: made before one,
+        its near-vertical lines could never be corrected for the roll, and would never
+        measure pitch. It waits ``landmarks.vertical_cuts.wait_for_horizontal_s`` at most
+        (from its first scan), so a dead horizontal scanner costs only that."""
+        if not matcher.derolls_vertical_lines or matcher.has_reference:
+            return False
+        if not any(m.projection == "xy" for m in self.matchers.values()):
+            return False
+        if any(m.projection == "xy" and m.map.landmarks for m in self.matchers.values()):
+            return False
+        first = self._first_scan_t.setdefault(scan.scanner, scan.t)
+        return scan.t - first < self.config.landmarks.vertical_cuts.wait_for_horizontal_s
+
+    def _vertical_surfaces(self, t: float, pose: Pose) -> VerticalSurfaces | None:
+        """The horizontal scanners' maps as vertical surfaces relative to B's origin at
+        ``pose``, in L's axes at the pose's yaw (as a vertical scan is levelled); None before
+        any horizontal map. Each map sees the body where its own offset puts it: at
+        c = p − o and yaw ψ − o_ψ, so a map point m is at Rz(o_ψ)(m − c) here."""
+        kinds, rows = [], []
+        for other in self.matchers.values():
+            if other.projection != "xy" or not other.map.landmarks:
+                continue
+            k, g = other.map.arrays()
+            offset = self.filter.scan_offset(other.scanner, t)
+            centre = pose.position[:2] - offset[:2]
+            c, s = math.cos(offset[5]), math.sin(offset[5])
+            tx, ty = -(c * centre[0] - s * centre[1]), -(s * centre[0] + c * centre[1])
+            kinds.append(k)
+            rows.append(transform_geometry(g, k, tx, ty, float(offset[5])))
+        if not kinds:
+            return None
+        return VerticalSurfaces(np.concatenate(kinds), np.vstack(rows))
 
     def _output_due(self, t: float) -> bool:
         if self._output_period == 0.0:

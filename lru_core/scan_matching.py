@@ -45,6 +45,7 @@ from .landmarks.geometry import (
     CENTRE, KIND_ARC, KIND_LINE, NORMAL, NX, NY, OFFSET, RADIUS, S_MAX, S_MIN, TANGENT, kind_of,
     segment_ends,
 )
+from .landmarks.cuts import VerticalSurfaces, deroll_vertical_lines
 from .landmarks.ends import member_ends
 from .landmarks.ransac import detect_landmarks
 from .landmarks.types import LandmarkKind, LandmarkSet
@@ -52,6 +53,7 @@ from .preprocess import BoxSet, PreprocessedScan, preprocess_scan
 from .projection import (
     PLANE_AXES,
     Projection,
+    level_points,
     plane_position,
     plane_to_pose,
     projection_for_mount,
@@ -85,6 +87,10 @@ class ScanPrior:
     (0, 0, 0, roll, pitch, 0) (for a second scanner whose reference comes later)."""
     position_sigma: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
     """(3,) σ of ``position``, m (how far the map's member ends may have moved)."""
+    surfaces: VerticalSurfaces | None = None
+    """For a vertical scanner: the horizontal maps' landmarks as vertical surfaces, relative
+    to B's origin at this prior, in the axes the scan is levelled with (None: no horizontal
+    map yet). Its near-vertical lines are corrected for the roll with them."""
 
 
 @dataclass(frozen=True)
@@ -351,6 +357,15 @@ class ScanMatcher:
                 n_beams=pre.n_beams, max_range_m=self.cfg.preprocess.max_range_m,
                 dropped_points=pre.dropped_points,
             ))
+        if self.derolls_vertical_lines and prior.surfaces is not None:
+            cut = deroll_vertical_lines(
+                dets, pre.points, pre.points_levelled_3d, prior.surfaces,
+                self.cfg.landmarks.vertical_cuts,
+                scanner_y_m=float(level_points(self.mount.position[None, :], rpy, "xy")[0, 1]),
+                sway_sigma_m=float(prior.position_sigma[1]),
+                noise_sigma_m=self.cfg.landmarks.noise_sigma_m,
+            )
+            dets, pre = cut.detections, replace(pre, points=cut.points)
         timer.lap("landmarks")
         beam_dt = abs(scan.step_rad) / (2.0 * np.pi * scan.scan_rate_hz)
         map_t = map_prior = None
@@ -423,6 +438,13 @@ class ScanMatcher:
             return None
         kinds, geom = self.map.arrays()
         return kinds, transform_geometry(geom, kinds, -float(seed_t[0]), -float(seed_t[1]), 0.0)
+
+    @property
+    def derolls_vertical_lines(self) -> bool:
+        """Whether this scanner's near-vertical lines are corrected for the roll by the
+        horizontal map (``ScanPrior.surfaces``); only the map fit uses them."""
+        return (self.projection == "xz" and self.cfg.icp.xz_vertical_lines == "derolled"
+                and not self._thesis)
 
     @property
     def _finds_member_ends(self) -> bool:
@@ -613,15 +635,26 @@ class MapMatcher:
                                                 seed_t)
         kinds, geom = self.map.arrays()
         free = None
+        tilt = None
         mode = self.cfg.icp.xz_vertical_lines
         if self.projection == "xz" and mode != "full":
             # Vertical lines in x–z: normal closer to x than to z (see the config field).
             vertical = (kinds == KIND_LINE) & (np.abs(geom[:, NX]) > np.abs(geom[:, NY]))
-            if mode == "ignore":
-                dropped = (point_map >= 0) & vertical[np.maximum(point_map, 0)]
-                point_map = np.where(dropped, -1, point_map)
-            else:
-                free = vertical
+            used = np.zeros_like(vertical)
+            if mode == "direction":
+                used = vertical
+            elif mode == "derolled":
+                # Only where both the map line and this scan's piece were corrected for roll.
+                used = vertical & np.array([lm.derolled for lm in self.map.landmarks], bool)
+                point_derolled = np.zeros(len(dets.all) + 1, dtype=bool)
+                if dets.derolled is not None:
+                    point_derolled[:-1] = dets.derolled
+                unused = ~point_derolled[dets.labels]
+                point_map = np.where(unused & vertical[np.maximum(point_map, 0)], -1, point_map)
+                tilt = _tilt_variance_by_map_landmark(dets, assoc, kinds.shape[0])
+            dropped = (point_map >= 0) & (vertical & ~used)[np.maximum(point_map, 0)]
+            point_map = np.where(dropped, -1, point_map)
+            free = used if used.any() else None
         sel = point_map >= 0
         # The scan carries member ends only where the map shows no height otherwise
         # (ScanMatcher._needs_member_ends), and they count only where no line holds the fit.
@@ -636,6 +669,8 @@ class MapMatcher:
             sel[:] = False
         shape = (self.map.shape_covariances() if self._map_uncertainty
                  else np.zeros((kinds.shape[0], 3)))
+        if tilt is not None:
+            shape[:, 0] += tilt
         points, index = pre.points[sel], point_map[sel]
         if ends.count:
             caps = kinds.shape[0] + np.arange(ends.count)
@@ -652,6 +687,19 @@ class MapMatcher:
         beams = np.concatenate([pre.beam_index[sel], ends.beams])
         self.ends_only = bool(ends.count)
         return fit, "ok", float(np.mean(beams))
+
+
+def _tilt_variance_by_map_landmark(
+    dets: LandmarkSet, assoc: Association, n_map: int
+) -> NDArray[np.float64]:
+    """(K,) per map landmark, the angle variance this scan's roll correction adds to the
+    pieces matched to it (:mod:`lru_core.landmarks.cuts`): a systematic tilt of each piece."""
+    out = np.zeros(n_map)
+    if dets.tilt_variance is None:
+        return out
+    for i, j in assoc.pairs:
+        out[j] += dets.tilt_variance[i]
+    return out
 
 
 def _height_seen_since(landmark_map: LandmarkMap, since: float) -> bool:

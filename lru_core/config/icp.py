@@ -100,7 +100,7 @@ class IcpConfig(StrictModel):
             "goes from 56 % to 90 % within ±2σ (README, issue 11, session 14)."
         ),
     )
-    xz_vertical_lines: Literal["ignore", "direction", "full"] = Field(
+    xz_vertical_lines: Literal["ignore", "derolled", "direction", "full"] = Field(
         "ignore",
         description=(
             "Vertical scanner (x–z plane), near-vertical lines (where the plane cuts a pillar "
@@ -108,6 +108,11 @@ class IcpConfig(StrictModel):
             "plane cuts a pillar or a wall not square to x moves with sway and heading (a "
             "false x), and under roll such a cut tilts (a false pitch: tan α·tan roll, 0.9° "
             "for a wall 10° off square at 5° roll). 'ignore': not used in the fit; "
+            "'derolled': pitch from the direction of those lying on a surface the horizontal "
+            "map knows, their points first corrected for the roll (landmarks.vertical_cuts); "
+            "it measures pitch only against the map's, which is the reference scan's, so "
+            "heave still waits for gravity, and on the random population it cost pitch "
+            "(worst p95 0.094 -> 0.130° and 0.071 -> 0.246°) (README, issue 11, session 15); "
             "'direction': pitch from their direction only (a free offset each); 'full': "
             "as any landmark (right only for walls square to x)."
         ),

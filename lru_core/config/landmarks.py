@@ -309,6 +309,48 @@ class MemberEndConfig(StrictModel):
     )
 
 
+class VerticalCutConfig(StrictModel):
+    """Where the vertical scanner's plane cuts a vertical surface that the horizontal map
+    knows (a monopile's face, a leg, a wall): a roll swings the plane sideways along the
+    surface, and a surface not square to the plane's x then tilts the cut by tan α · tan roll
+    (:mod:`lru_core.landmarks.cuts`). The horizontal map gives the surface at each point's
+    sideways position, so the points are moved back to where the unrolled plane would have
+    cut, and the line's direction measures pitch (``icp.xz_vertical_lines = "derolled"``,
+    opt-in)."""
+
+    tolerance_m: float = Field(
+        0.10, gt=0.0, le=1.0,
+        description="How far a point may lie off the surface the horizontal map predicts at "
+        "its position and still be on it, m (a leaning leg leaves it with height).",
+    )
+    min_fraction: float = Field(
+        0.9, gt=0.0, le=1.0,
+        description="Share of a line's points that must lie on one surface for the line to "
+        "be corrected; other near-vertical lines stay out of the fit.",
+    )
+    max_surface_angle_deg: float = Field(
+        60.0, gt=0.0, lt=90.0,
+        description="Steepest surface, against square to the plane's x, that is corrected "
+        "(its slope, and the slope's error, grow as tan α), deg.",
+    )
+    max_tilt_sigma_deg: float = Field(
+        0.05, gt=0.0, le=5.0,
+        description="Largest σ of the tilt a correction may leave (the surface slope's error "
+        "times the plane's lean): the fit weighs a line by its points, not by that σ, so a "
+        "thin tube crossed off its centre would pull the pitch, deg.",
+    )
+    wait_for_horizontal_s: float = Field(
+        0.5, ge=0.0, le=10.0,
+        description="How long a vertical scanner's first map waits for a horizontal one to "
+        "correct its lines with (a map made before it has no line that measures pitch), s.",
+    )
+    position_sigma_floor_m: float = Field(
+        0.02, ge=0.0, le=1.0,
+        description="Least σ of where the plane crosses a round member, beside the prior's "
+        "sway σ: the map's centre and the two scanners' mounts, m.",
+    )
+
+
 class LandmarkConfig(StrictModel):
     """Settings for RANSAC line and arc detection (thesis table 4.1)."""
 
@@ -324,6 +366,10 @@ class LandmarkConfig(StrictModel):
     )
     member_ends: MemberEndConfig = Field(
         MemberEndConfig(), description="The ends of vertical members in the x–z plane."
+    )
+    vertical_cuts: VerticalCutConfig = Field(
+        VerticalCutConfig(),
+        description="Near-vertical x–z lines corrected for the roll by the horizontal map.",
     )
     sampling: Literal["local", "uniform"] = Field(
         "local",

@@ -119,6 +119,14 @@ class LandmarkSet:
     """(D, 7) per landmark of ``all``: its geometry row (:mod:`.geometry`)."""
     ends: tuple["MemberEnd", ...] = ()
     """Where near-vertical lines truly end (x–z only, :mod:`.ends`)."""
+    derolled: NDArray[np.bool_] | None = None
+    """(D,) per landmark of ``all``: a near-vertical x–z line whose points were corrected for
+    the roll by the horizontal map (:mod:`.cuts`); None: no correction was made."""
+    tilt_variance: NDArray[np.float64] | None = None
+    """(D,) the variance that correction adds to each line's angle, rad² (None: none)."""
+
+    def is_derolled(self, i: int) -> bool:
+        return self.derolled is not None and bool(self.derolled[i])
 
     @property
     def all(self) -> tuple[Landmark, ...]:

@@ -6,6 +6,8 @@ import numpy as np
 import pytest
 
 from lru_core.config.pipeline import PipelineConfig
+from lru_core.landmarks.cuts import VerticalSurfaces
+from lru_core.landmarks.geometry import KIND_LINE
 from lru_core.landmarks.types import LandmarkKind
 from lru_core.scan_matching import ScanMatcher, ScanPrior
 from lru_core.types import LaserScan, PoseAxis, default_rig
@@ -269,6 +271,39 @@ def test_vertical_scanner_and_a_wall_not_square_to_x_under_roll(mode):
     else:
         pitch_err = [abs(r.measurement.z[-1] - truth[4]) for r in results[4:]]
         assert min(pitch_err) > np.deg2rad(0.2), np.rad2deg(pitch_err)
+
+
+def test_vertical_scanner_corrects_that_cut_for_the_roll_with_the_horizontal_map():
+    """The same cut with ``xz_vertical_lines = "derolled"``: the horizontal map's line of the
+    wall (given as the prior's surfaces) says how its x changes sideways, the cut's points
+    are moved back where the unrolled plane would have met it, and the wall's direction then
+    measures the pitch too."""
+    scene = Scene([BeamY(9.0, 1.5, 0.18), BeamY(10.0, -1.0, 0.18), BeamY(8.0, 4.0, 0.18),
+                   BeamY(11.0, -3.5, 0.18), Wall(12.0 - 5.3, -30, 12.0 + 5.3, 30)])
+    n = np.array([60.0, -10.6]) / np.hypot(60.0, 10.6)
+    wall_xy = np.array([[n[0], n[1], float(n @ [12.0, 0.0]), n[1], -n[0], -40.0, 40.0]])
+    surfaces = VerticalSurfaces(np.array([KIND_LINE]), wall_xy)
+    cfg = PipelineConfig.model_validate({"icp": {"xz_vertical_lines": "derolled"}})
+    matcher = ScanMatcher(cfg, RIG, "vertical")
+    rng = np.random.default_rng(0)
+    pitch = np.deg2rad(0.5)
+    results = []
+    for k in range(6):
+        rpy = np.array([np.deg2rad(k), pitch if k else 0.0, 0.0])
+        scan = render_scan(scene, RIG.scanners["vertical"], static_pose((0, 0, 0), rpy),
+                           t0=0.04 * k, scanner="vertical", rng=rng)
+        prior = ScanPrior(scan.t, np.zeros(3), rpy, converged=True, surfaces=surfaces)
+        results.append(matcher.process(scan, prior))
+    wall_lines = [i for i, lm in enumerate(results[0].detections.lines)
+                  if abs(lm.normal[0]) > abs(lm.normal[1])]
+    assert wall_lines and all(results[0].detections.is_derolled(i) for i in wall_lines)
+    assert any(lm.derolled for lm in matcher.map.landmarks)
+    for r in results[3:]:
+        m = r.measurement
+        assert r.detections.derolled.any()
+        # Rolled 3–5°, the uncorrected cut would read 0.5–0.9° of false pitch.
+        assert abs(m.z[-1] - pitch) < np.deg2rad(0.05), np.rad2deg(m.z[-1] - pitch)
+        assert abs(m.z[-1] - pitch) < 4 * np.sqrt(m.R[-1, -1])
 
 
 def test_a_reference_scan_with_nothing_to_fit_still_anchors_its_map():
