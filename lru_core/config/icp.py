@@ -110,9 +110,8 @@ class IcpConfig(StrictModel):
             "for a wall 10° off square at 5° roll). 'ignore': not used in the fit; "
             "'derolled': pitch from the direction of those lying on a surface the horizontal "
             "map knows, their points first corrected for the roll (landmarks.vertical_cuts); "
-            "it measures pitch only against the map's, which is the reference scan's, so "
-            "heave still waits for gravity, and on the random population it cost pitch "
-            "(worst p95 0.094 -> 0.130° and 0.071 -> 0.246°) (README, issue 11, session 15); "
+            "on the random population it cost pitch (worst p95 0.094 -> 0.130° and "
+            "0.071 -> 0.246°) and heave on jackets (README, issue 11, session 15); "
             "'direction': pitch from their direction only (a free offset each); 'full': "
             "as any landmark (right only for walls square to x)."
         ),
