@@ -50,6 +50,11 @@ def _rolled_cut(surfaces: VerticalSurfaces, roll_deg: float, pitch_deg: float = 
     return dets, pts, pts3
 
 
+def _deroll(dets, pts, pts3, surfaces, sway_sigma_m=0.01):
+    return deroll_vertical_lines(dets, pts, pts3, surfaces, CFG, scanner_y_m=0.0,
+                                 sway_sigma_m=sway_sigma_m, noise_sigma_m=NOISE)
+
+
 def _tilt_deg(line) -> float:
     """How far the line leans from vertical in x–z (x growing with height), deg."""
     n = line.normal
@@ -78,8 +83,7 @@ def test_a_rolled_cut_off_a_monopiles_centre_measures_the_pitch_once_corrected(
     surfaces = _monopile(centre_y=-0.8)  # crossed 0.8 m off its centre at the scanner
     dets, pts, pts3 = _rolled_cut(surfaces, roll_deg, pitch_deg, seed=int(10 * abs(roll_deg)))
     raw = _tilt_deg(dets.lines[0])
-    cut = deroll_vertical_lines(dets, pts, pts3, surfaces, CFG, scanner_y_m=0.0,
-                                sway_sigma_m=0.01, noise_sigma_m=NOISE)
+    cut = _deroll(dets, pts, pts3, surfaces)
     assert cut.detections.is_derolled(0)
     corrected = _tilt_deg(cut.detections.lines[0])
     # The false tilt is tan α · tan roll, α of the surface where the plane meets it: 0.2–1.1°
@@ -109,37 +113,39 @@ def test_a_roll_that_leaves_too_much_tilt_error_is_left_out():
     # monopile leave a tilt σ beyond max_tilt_sigma_deg.
     surfaces = _monopile(centre_y=-0.8)
     dets, pts, pts3 = _rolled_cut(surfaces, 8.0)
-    cut = deroll_vertical_lines(dets, pts, pts3, surfaces, CFG, scanner_y_m=0.0,
-                                sway_sigma_m=0.01, noise_sigma_m=NOISE)
+    cut = _deroll(dets, pts, pts3, surfaces)
     assert not cut.detections.is_derolled(0)
 
 
 def test_a_leaning_member_off_the_known_surface_is_left_out():
     surfaces = _monopile(centre_y=-0.8)
     dets, pts, pts3 = _rolled_cut(surfaces, 3.0, lean_x_per_m=0.05)  # 0.5 m off at the top
-    cut = deroll_vertical_lines(dets, pts, pts3, surfaces, CFG, scanner_y_m=0.0,
-                                sway_sigma_m=0.01, noise_sigma_m=NOISE)
+    cut = _deroll(dets, pts, pts3, surfaces)
     assert not cut.detections.is_derolled(0)
     assert np.array_equal(cut.points, pts)
     assert cut.detections.lines[0] is dets.lines[0]
 
 
 def test_a_thin_tube_crossed_off_its_centre_is_left_out():
-    # r = 0.25 m crossed 0.12 m off: the slope's error at 2 cm of sway is 0.4 per metre,
-    # a tilt σ of ~1° at 3° roll; the fit would weigh its points as well measured.
+    # r = 0.25 m crossed 0.12–0.23 m off: with 2 cm of sway σ (and the 2 cm floor) its
+    # slope leaves a tilt σ of ~0.2° even at 0.5° roll, and the fit would weigh its points
+    # as well measured. It lies on the surface: only that σ keeps it out.
     tube = VerticalSurfaces(np.array([KIND_ARC]), np.array([[8.25, -0.12, 0.25, 0, 0, 0, 0]]))
     dets, pts, pts3 = _rolled_cut(tube, 0.5)
-    cut = deroll_vertical_lines(dets, pts, pts3, tube, CFG, scanner_y_m=0.0,
-                                sway_sigma_m=0.02, noise_sigma_m=NOISE)
+    cut = _deroll(dets, pts, pts3, tube, sway_sigma_m=0.02)
     assert not cut.detections.is_derolled(0)
+    loose = CFG.model_copy(update={"max_tilt_sigma_deg": 5.0})
+    cut = deroll_vertical_lines(dets, pts, pts3, tube, loose, scanner_y_m=0.0,
+                                sway_sigma_m=0.02, noise_sigma_m=NOISE)
+    assert cut.detections.is_derolled(0)
+    assert 0.1 < np.degrees(np.sqrt(cut.detections.tilt_variance[0])) < 0.4
 
 
 def test_no_surfaces_corrects_nothing():
     surfaces = _monopile(centre_y=-0.8)
     dets, pts, pts3 = _rolled_cut(surfaces, 3.0)
     none = VerticalSurfaces(np.zeros(0, dtype=np.int64), np.zeros((0, 7)))
-    cut = deroll_vertical_lines(dets, pts, pts3, none, CFG, scanner_y_m=0.0,
-                                sway_sigma_m=0.01, noise_sigma_m=NOISE)
+    cut = _deroll(dets, pts, pts3, none)
     assert not cut.detections.is_derolled(0) and cut.points is pts
 
 
