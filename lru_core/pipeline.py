@@ -31,12 +31,12 @@ from types import MappingProxyType
 
 import numpy as np
 
+from .association import transform_geometry
 from .config import PipelineConfig
 from .config.preprocess import ScanBox
 from .frames import wrap_angle
 from .fusion import LaserOnlyKf, MotionFilter, UpdateReport, make_filter, warm_up_kernels
 from .fusion.consistency import REASON_MAP_REBUILT, FusionEvent
-from .association import transform_geometry
 from .landmarks.cuts import VerticalSurfaces
 from .projection import plane_pose_axes
 from .scan_matching import LandmarkView, ScanMatcher, ScanMatchResult, ScanPrior
