@@ -20,6 +20,9 @@ The correction's error is the surface slope's error times the sideways lean of t
 and d slope / du = r² / (r² − u²)^{3/2}, u known to the sway σ. Its square is the line's
 tilt variance, added to the line's angle variance.
 
+Opt-in (``icp.xz_vertical_lines = "derolled"``): on the random population it cost pitch and,
+on jackets, heave, for reasons not yet understood (README, issue 11, session 15).
+
 Pure functions over arrays; no I/O.
 """
 
